@@ -1,0 +1,138 @@
+"""Tukey-biweight M-estimator of scale, the robust wavelet variance of the GMWM literature.
+
+For coefficients W with scale sigma, the estimator ``s = sigma^2`` solves
+
+    mean_t rho(W_t / sqrt(s)) = a(c),   rho(r) = r^2 (1 - r^2/c^2)^4 1{|r| <= c},
+
+with ``a(c) = E[rho(Z)]``, Z ~ N(0, 1), for Fisher consistency. Its asymptotic variance at the
+Gaussian is ``4 s^2 Var[rho(Z)] / E[rho(Z)(Z^2 - 1)]^2`` against ``2 s^2`` for the mean of squares,
+so its efficiency relative to the classic estimator is
+
+    eff(c) = E[rho(Z)(Z^2 - 1)]^2 / (2 Var[rho(Z)]),
+
+which increases with the tuning constant c. The R packages wv/gmwm define the same quantity but
+with a sign error in one term of Var[rho(Z)] (the z^18 term), so that their c for eff = 0.6
+(about 4.97) delivers an efficiency of about 0.74; here c(0.6) is about 4.40.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+from jax.scipy.special import erf
+from jaxtyping import Array, ArrayLike
+
+jax.config.update("jax_enable_x64", True)
+
+
+def truncated_normal_moments(c: ArrayLike, kmax: int) -> Array:
+    """``mu_{2k} = E[Z^{2k} 1{|Z| <= c}]`` for k = 0..kmax, Z ~ N(0, 1), by the recursion
+    ``mu_{2k} = (2k - 1) mu_{2k-2} - 2 c^{2k-1} phi(c)``, ``mu_0 = erf(c / sqrt 2)``."""
+    c = jnp.asarray(c, dtype=jnp.float64)
+    pdf = jnp.exp(-0.5 * c * c) / math.sqrt(2.0 * math.pi)
+    mu = [erf(c / math.sqrt(2.0))]
+    for k in range(1, kmax + 1):
+        mu.append((2 * k - 1) * mu[-1] - 2.0 * c ** (2 * k - 1) * pdf)
+    return jnp.stack(mu)
+
+
+def _rho_poly(c: Array) -> Array:
+    """Coefficients of rho(z) as a polynomial in t = z^2 (index = power of t)."""
+    inv_c2 = 1.0 / (c * c)
+    coeffs = [0.0] + [math.comb(4, i) * (-inv_c2) ** i for i in range(5)]
+    return jnp.stack([jnp.asarray(x, dtype=jnp.float64) * jnp.ones_like(c) for x in coeffs])
+
+
+def _expect(poly: Array, mu: Array) -> Array:
+    return jnp.sum(poly * mu[: poly.shape[0]])
+
+
+def biweight_constants(c: ArrayLike) -> tuple[Array, Array]:
+    """``(a(c), eff(c))``: the consistency constant E[rho(Z)] and the Gaussian efficiency."""
+    c = jnp.asarray(c, dtype=jnp.float64)
+    rho = _rho_poly(c)  # powers t^0..t^5
+    mu = truncated_normal_moments(c, 10)
+    a = _expect(rho, mu)
+    rho2 = jnp.convolve(rho, rho)  # powers t^0..t^10
+    var_rho = _expect(rho2, mu) - a * a
+    rho_t = jnp.concatenate([jnp.zeros(1), rho])  # rho(z) z^2
+    m = _expect(rho_t, mu) - a
+    return a, m * m / (2.0 * var_rho)
+
+
+@jax.jit
+def biweight_tuning(eff: ArrayLike) -> Array:
+    """The tuning constant c with ``eff(c) = eff`` (0 < eff < 1), by bisection on [0.5, 60]."""
+
+    def body(_, lohi):
+        lo, hi = lohi
+        mid = 0.5 * (lo + hi)
+        too_low = biweight_constants(mid)[1] < eff
+        return jnp.where(too_low, mid, lo), jnp.where(too_low, hi, mid)
+
+    lo, hi = jax.lax.fori_loop(0, 80, body, (jnp.float64(0.5), jnp.float64(60.0)))
+    return 0.5 * (lo + hi)
+
+
+_MAX_PROBES = 64
+_MAX_NEWTON = 60
+
+
+def biweight_scale(w: Array, c: ArrayLike, a: ArrayLike) -> Array:
+    """The biweight M-estimate of ``s = sigma^2`` of zero-mean coefficients ``w``: the largest
+    root of ``g(s) = mean rho(w / sqrt s) - a``.
+
+    g also vanishes at smaller s (where most points are rejected, and, for multimodal data, in
+    between), so the root is bracketed from above: since rho(r) <= r^2, g < 0 for every
+    ``s > mean(w^2) / a``; s is halved from there until g >= 0. Newton's method on log s then
+    converges inside the bracket, falling back to bisection when a step leaves it. Sums are
+    accumulated in float64 whatever the dtype of ``w``.
+    """
+    c2 = jnp.asarray(c, jnp.float64) ** 2
+    w2 = w * w
+    a = jnp.asarray(a, jnp.float64)
+
+    def g_and_slope(ls):
+        t = w2 * jnp.exp(-ls).astype(w.dtype)
+        u = t / c2.astype(w.dtype)
+        v = jnp.where(u <= 1.0, 1.0 - u, 0.0)
+        v3 = v * v * v
+        rho = t * v3 * v
+        drho = -t * v3 * (1.0 - 5.0 * u)  # d rho / d log s
+        return jnp.mean(rho, dtype=jnp.float64) - a, jnp.mean(drho, dtype=jnp.float64)
+
+    ms = jnp.mean(w2, dtype=jnp.float64)
+    hi0 = jnp.log(jnp.maximum(ms, jnp.finfo(jnp.float64).tiny) / a)
+    log2 = jnp.log(2.0)
+
+    def probe_cond(state):
+        i, ls, g = state
+        return (i < _MAX_PROBES) & (g < 0.0)
+
+    def probe_body(state):
+        i, ls, _ = state
+        ls = ls - log2
+        return i + 1, ls, g_and_slope(ls)[0]
+
+    _, lo, _ = jax.lax.while_loop(probe_cond, probe_body, (0, hi0, jnp.float64(-1.0)))
+    hi = jnp.minimum(lo + log2, hi0)
+
+    def cond(state):
+        i, lo, hi, ls, step = state
+        return (i < _MAX_NEWTON) & (jnp.abs(step) > 1e-14) & (hi - lo > 1e-14)
+
+    def body(state):
+        i, lo, hi, ls, _ = state
+        g, slope = g_and_slope(ls)
+        lo = jnp.where(g >= 0.0, ls, lo)
+        hi = jnp.where(g < 0.0, ls, hi)
+        newton = ls - g / jnp.where(slope < 0.0, slope, -1.0)
+        ok = (slope < 0.0) & (newton > lo) & (newton < hi)
+        new = jnp.where(ok, newton, 0.5 * (lo + hi))
+        return i + 1, lo, hi, new, new - ls
+
+    ls0 = 0.5 * (lo + hi)
+    _, _, _, ls, _ = jax.lax.while_loop(cond, body, (0, lo, hi, ls0, jnp.float64(1.0)))
+    return jnp.exp(ls)

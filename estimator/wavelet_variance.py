@@ -1,0 +1,229 @@
+"""Haar MODWT wavelet variance: classic and robust estimators, intervals and covariance.
+
+At level j (scale ``tau_j = 2^j`` samples, half-width ``m = 2^(j-1)``) the Haar MODWT coefficient
+is half the difference of two adjacent block means,
+
+    W_{j,t} = (sum_{i=t-m+1}^{t} x_i - sum_{i=t-2m+1}^{t-m} x_i) / tau_j,
+
+and the boundary coefficients are dropped, leaving ``M_j = N - tau_j + 1`` of them. The classic
+estimator is ``nu2_j = mean_t W_{j,t}^2``; the robust one is the Tukey-biweight M-estimate of
+scale of the W_{j,t} (see :mod:`estimator.robust`).
+
+Precision: the block sums come from the pyramid ``S_k[t] = S_{k-1}[t] + S_{k-1}[t - 2^(k-1)]``
+(``S_0 = x - mean(x)``), so each block sum carries O(k) roundings instead of the O(N) of a
+prefix sum, and no difference of two large prefix sums is ever taken. Sums of squares are
+accumulated in float64 even on the float32 path.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float, Int
+
+from .chi2 import chi2_ppf
+from .robust import biweight_constants, biweight_scale, biweight_tuning
+
+jax.config.update("jax_enable_x64", True)
+
+
+def default_levels(n: int) -> int:
+    """``J = floor(log2 N) - 1``: every code path (estimation, bootstrap, plots) uses this."""
+    return max(int(n).bit_length() - 2, 0)
+
+
+def max_levels(n: int) -> int:
+    """The largest level with at least one coefficient: ``2^J <= N``."""
+    return int(n).bit_length() - 1
+
+
+class WaveletVariance(eqx.Module):
+    """An empirical Haar wavelet variance.
+
+    Attributes:
+        scales: ``tau_j = 2^j``, j = 1..J, in samples.
+        nu2: the wavelet variance at each scale (◇^2).
+        ci_low, ci_high: the 95% chi-square interval with ``eta_j = max(M_j / 2^j, 1)``
+            equivalent degrees of freedom (times the efficiency for the robust estimator).
+        n_coef: ``M_j = N - 2^j + 1``, the number of non-boundary coefficients.
+        cov: the asymptotic covariance matrix of ``nu2`` (J x J), or None when not computed.
+        n: the series length N. robust, eff: how ``nu2`` was estimated.
+    """
+
+    scales: Float[Array, " J"]
+    nu2: Float[Array, " J"]
+    ci_low: Float[Array, " J"]
+    ci_high: Float[Array, " J"]
+    n_coef: Int[Array, " J"]
+    cov: Float[Array, "J J"] | None
+    n: int = eqx.field(static=True)
+    robust: bool = eqx.field(static=True, default=False)
+    eff: float = eqx.field(static=True, default=1.0)
+
+    @property
+    def levels(self) -> int:
+        return self.scales.shape[-1]
+
+    @property
+    def eta(self) -> Array:
+        """Equivalent degrees of freedom ``max(M_j / 2^j, 1)`` of the classic estimator."""
+        return jnp.maximum(self.n_coef / self.scales, 1.0)
+
+    @property
+    def var(self) -> Array:
+        """The asymptotic variance of ``nu2`` (the diagonal of ``cov``)."""
+        if self.cov is None:
+            raise ValueError("this WaveletVariance has no covariance: call wavelet_variance(..., cov=True)")
+        return jnp.diagonal(self.cov, axis1=-2, axis2=-1)
+
+    def ci_asymptotic(self, level: float = 0.95) -> tuple[Array, Array]:
+        """Normal interval on the log scale from the asymptotic variance:
+        ``nu2 exp(-/+ z sd / nu2)``, never below zero."""
+        z = jax.scipy.special.ndtri(0.5 + 0.5 * level)
+        half = z * jnp.sqrt(self.var) / self.nu2
+        return self.nu2 * jnp.exp(-half), self.nu2 * jnp.exp(half)
+
+    def seconds(self, freq: float) -> Array:
+        """The scales in seconds at sampling frequency ``freq`` (Hz)."""
+        return self.scales / freq
+
+
+def _pyramid_levels(xc: Array, levels: int, per_level):
+    """Call ``per_level(j, W_j)`` for j = 1..levels with the non-boundary coefficients W_j."""
+    s = xc
+    out = []
+    for j in range(1, levels + 1):
+        m = 2 ** (j - 1)
+        a, b = s[m:], s[:-m]
+        out.append(per_level(j, (a - b) / (2.0 * m)))
+        if j < levels:
+            s = a + b
+    return out
+
+
+@partial(jax.jit, static_argnames=("levels", "robust", "dtype"))
+def _wv_core(x: Array, levels: int, robust: bool, c: Array, dtype) -> Array:
+    x = x.astype(jnp.float64) if dtype == jnp.float64 else x
+    xc = (x - jnp.mean(x, dtype=jnp.float64)).astype(dtype)
+    if robust:
+        a = biweight_constants(c)[0]
+        fn = lambda j, w: biweight_scale(w, c, a)  # noqa: E731
+    else:
+        fn = lambda j, w: jnp.mean(jnp.square(w), dtype=jnp.float64)  # noqa: E731
+    return jnp.stack(_pyramid_levels(xc, levels, fn))
+
+
+@partial(jax.jit, static_argnames=("levels", "chunk"))
+def _gaussian_cov_core(x: Array, levels: int, chunk: int = 2**15) -> Array:
+    """``C_ik = int G_i(f) G_k(f) df`` with ``G_j = |H_j(f)|^2 S_x(f)`` from the periodogram of the
+    first difference (so that red spectra do not leak), E[I^2] = 2 S^2 corrected."""
+    d = jnp.diff(x.astype(jnp.float64))
+    d = d - jnp.mean(d)
+    p = d.shape[0]
+    spec = jnp.abs(jnp.fft.rfft(d)) ** 2 / p  # I_d(f_k), f_k = k / p
+    k_max = (p - 1) // 2  # strictly inside (0, 1/2): chi-square(2) ordinates only
+    n_chunks = -(-k_max // chunk)
+    k = jnp.arange(1, n_chunks * chunk + 1)
+    valid = k <= k_max
+    spec = jnp.where(valid, spec[jnp.minimum(k, p // 2)], 0.0).reshape(n_chunks, chunk)
+    f = (k / p).reshape(n_chunks, chunk)
+    m = 2.0 ** jnp.arange(levels)  # half-widths 2^(j-1)
+    tau = 2.0 * m
+
+    def body(acc, fs):
+        f_c, s_c = fs
+        sf = jnp.sin(jnp.pi * f_c)
+        ratio = jnp.sin(jnp.pi * f_c[None, :] * m[:, None]) / sf[None, :]
+        # |H_j|^2 S_x = [4 sin^4(pi f m) / (tau^2 sin^2(pi f))] I_d / (4 sin^2(pi f))
+        g = ratio**4 / (tau[:, None] ** 2) * s_c[None, :]
+        return acc + g @ g.T, None
+
+    acc, _ = jax.lax.scan(body, jnp.zeros((levels, levels)), (f, spec))
+    # two-sided integral (x2) over a grid of spacing 1/p, with E[I^2] = 2 S^2 (/2)
+    return acc / p
+
+
+def _check_series(x) -> Array:
+    if isinstance(x, jax.core.Tracer):
+        return x
+    arr = jnp.asarray(x)
+    if arr.ndim != 1:
+        raise ValueError(f"the series must be one-dimensional, got shape {tuple(arr.shape)}")
+    if not jnp.issubdtype(arr.dtype, jnp.floating):
+        arr = arr.astype(jnp.float64)
+    bad = ~jnp.isfinite(arr)
+    if bool(jnp.any(bad)):
+        i = int(jnp.argmax(bad))
+        raise ValueError(f"the series has a non-finite value {arr[i].item()!r} at index {i}")
+    return arr
+
+
+def wavelet_variance(
+    x: ArrayLike,
+    *,
+    robust: bool = False,
+    eff: float = 0.6,
+    levels: int | None = None,
+    cov: bool = False,
+    tuning: float | None = None,
+    dtype=jnp.float64,
+) -> WaveletVariance:
+    """The Haar MODWT wavelet variance of the series ``x`` at scales 2^1..2^J.
+
+    Args:
+        x: the series (N samples).
+        robust: use the Tukey-biweight M-estimator of scale instead of the mean of squares.
+        eff: the Gaussian efficiency asked of the robust estimator (0 < eff < 1).
+        levels: J; default ``floor(log2 N) - 1``.
+        cov: also compute the asymptotic covariance of ``nu2`` (one FFT of the series).
+        tuning: the biweight constant c, overriding ``eff`` (e.g. the R packages' c = 4.9734).
+        dtype: jnp.float32 runs the pyramid in single precision (sums still in float64).
+    """
+    x = _check_series(x)
+    n = x.shape[0]
+    if levels is None:
+        levels = default_levels(n)
+    if n < 4:
+        raise ValueError(f"the series has N = {n} samples; at least 4 are needed for one Haar level")
+    if not isinstance(levels, int) or levels < 1 or levels > max_levels(n):
+        raise ValueError(
+            f"levels = {levels!r} is not available for N = {n} samples: expected an integer in "
+            f"1..{max_levels(n)} (level j needs 2^j <= N)"
+        )
+    if robust:
+        if tuning is None:
+            if not 0.0 < eff < 1.0:
+                raise ValueError(f"eff must be in (0, 1), got {eff!r}")
+            c = biweight_tuning(eff)
+        else:
+            if not tuning > 0:
+                raise ValueError(f"tuning constant must be > 0, got {tuning!r}")
+            c = jnp.float64(tuning)
+        delivered = float(biweight_constants(c)[1])
+    else:
+        c, delivered = jnp.float64(jnp.inf), 1.0
+    nu2 = _wv_core(x, levels, robust, c, dtype)
+    scales = 2.0 ** jnp.arange(1, levels + 1)
+    n_coef = n - 2 ** jnp.arange(1, levels + 1) + 1
+    eta = jnp.maximum(n_coef / scales, 1.0) * delivered
+    ci_low = eta * nu2 / chi2_ppf(0.975, eta)
+    ci_high = eta * nu2 / chi2_ppf(0.025, eta)
+    covariance = None
+    if cov:
+        c_mat = _gaussian_cov_core(x, levels)
+        overlap = 1.0 / jnp.maximum(n_coef[:, None], n_coef[None, :])
+        covariance = 2.0 * c_mat * overlap / delivered
+    return WaveletVariance(
+        scales=scales,
+        nu2=nu2,
+        ci_low=ci_low,
+        ci_high=ci_high,
+        n_coef=n_coef,
+        cov=covariance,
+        n=n,
+        robust=robust,
+        eff=delivered,
+    )

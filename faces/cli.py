@@ -1,0 +1,48 @@
+"""The ``gmwm`` command. Heavy modules (jax, mujoco, matplotlib) are imported inside the
+subcommands that need them, so that ``gmwm --help`` answers at once."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from faces.report import run_default
+
+    return run_default(n=args.n, seed=args.seed)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="gmwm",
+        description="IMU noise modelling testbed: noise processes, wavelet variance and GMWM estimation.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    run = sub.add_parser("run", help="the main job on the embedded default IMU")
+    run.add_argument("--n", type=int, default=2**20, help="samples to simulate per channel (default 2^20)")
+    run.add_argument("--seed", type=int, default=0)
+    run.set_defaults(func=_cmd_run)
+
+    from faces import wv_cmd
+
+    wv_cmd.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"gmwm: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,57 @@
+"""Plain-text tables for the terminal."""
+
+from __future__ import annotations
+
+
+def table(headers: list[str], rows: list[list[str]]) -> str:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
+    line = "  ".join(h.ljust(w) for h, w in zip(headers, widths, strict=True))
+    out = [line, "  ".join("-" * w for w in widths)]
+    out += ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
+    return "\n".join(out)
+
+
+def kf_rows(model, freq: float, unit: str) -> list[list[str]]:
+    rows = []
+    for comp, kf in zip(model.components, model.to_continuous(freq), strict=True):
+        est = ", ".join(f"{k}={float(v):.6g}" for k, v in comp.params.items())
+        for name, value in kf.items():
+            rows.append([comp.kind, est, name, f"{float(value):.6g}", comp.kf_units[name].replace("◇", unit)])
+            est = ""
+    return rows
+
+
+def run_default(n: int, seed: int) -> int:
+    """Simulate the default IMU's gyro and accelerometer noise; print the KF table and the
+    theoretical wavelet variance beside the empirical one."""
+    import jax
+    import jax.numpy as jnp
+
+    from estimator import wavelet_variance
+    from sim import default_imu as imu
+    from sim.imu_models import NoiseModel
+
+    freq = imu.DEFAULT_FREQ
+    channels = [
+        ("gyro", imu.GYRO_MODEL, imu.GYRO_KF, imu.GYRO_UNIT),
+        ("accel", imu.ACCEL_MODEL, imu.ACCEL_KF, imu.ACCEL_UNIT),
+    ]
+    key = jax.random.key(seed)
+    for name, spec, kf, unit in channels:
+        model = NoiseModel.from_continuous(spec, kf, freq)
+        key, sub = jax.random.split(key)
+        x = model.simulate(sub, n)
+        wv = wavelet_variance(x)
+        theory = model.theoretical_wv(wv.scales)
+        print(f"\n== {name}: {model.spec} at {freq:g} Hz, N = {n} ==")
+        print(table(["term", "discrete", "KF", "value", "unit"], kf_rows(model, freq, unit)))
+        print()
+        rows = [
+            [f"{int(t)}", f"{float(t) / freq:.4g}", f"{float(th):.5e}", f"{float(e):.5e}",
+             f"[{float(lo):.4e}, {float(hi):.4e}]", "yes" if lo <= th <= hi else "no"]
+            for t, th, e, lo, hi in zip(wv.scales, theory, wv.nu2, wv.ci_low, wv.ci_high, strict=True)
+        ]
+        print(table(["tau", "tau [s]", "theoretical nu2", "empirical nu2", "95% CI", "in CI"], rows))
+        inside = float(jnp.mean((wv.ci_low <= theory) & (theory <= wv.ci_high)))
+        print(f"theoretical WV inside the empirical 95% CI at {inside:.0%} of {wv.scales.size} scales")
+    return 0

@@ -1,0 +1,58 @@
+"""Drift (DR): the deterministic trend x_{k+1} = x_k + mu, x_0 = 0."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float, PRNGKeyArray
+
+from ._base import NoiseProcess, as_float, check_finite, check_freq
+
+
+class Drift(NoiseProcess):
+    """A linear trend of rate ``omega`` (◇/s); per-sample increment ``mu = omega / f`` (◇).
+
+    ``mu`` may have either sign; its wavelet variance depends on ``mu^2`` only, so an
+    estimator recovers ``|mu|``.
+    """
+
+    mu: Float[Array, "*batch"] = eqx.field(converter=as_float)
+
+    kind: ClassVar[str] = "DR"
+    param_names: ClassVar[tuple[str, ...]] = ("mu",)
+    kf_units: ClassVar[dict[str, str]] = {"omega": "◇/s"}
+
+    def __check_init__(self):
+        check_finite(self.kind, "mu", self.mu)
+
+    @classmethod
+    def from_continuous(cls, omega: ArrayLike, freq: ArrayLike) -> Drift:
+        """``mu = omega / f``."""
+        check_freq(freq)
+        check_finite(cls.kind, "omega", omega)
+        return cls(as_float(omega) / freq)
+
+    def to_continuous(self, freq: ArrayLike) -> dict[str, Array]:
+        """``omega = mu f`` in ◇/s."""
+        check_freq(freq)
+        return {"omega": self.mu * freq}
+
+    def theoretical_wv(self, tau: ArrayLike) -> Array:
+        """``nu2(tau) = mu^2 tau^2 / 16`` (the squared Haar coefficient of a line)."""
+        tau = as_float(tau)
+        return jnp.square(self.mu * tau) / 16.0
+
+    def simulate(self, key: PRNGKeyArray, n: int) -> Array:
+        """``x_k = k mu`` (deterministic; ``key`` is unused)."""
+        del key
+        return self.mu * jnp.arange(n, dtype=self.mu.dtype)
+
+    def to_unconstrained(self) -> Float[Array, " 1"]:
+        # The WV identifies |mu| only: optimise log|mu|.
+        return jnp.log(jnp.abs(self.mu))[None]
+
+    @classmethod
+    def from_unconstrained(cls, u: Float[Array, " 1"]) -> Drift:
+        return cls(jnp.exp(u[0]))

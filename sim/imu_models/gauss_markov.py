@@ -1,0 +1,189 @@
+"""Gauss-Markov (GM): the AR(1) x_{k+1} = phi x_k + eta_k, eta_k ~ N(0, sigma2), stationary start.
+
+The sampled first-order Gauss-Markov (Ornstein-Uhlenbeck) process dx = -beta x dt + w dt with
+white-noise intensity q (◇^2/s) has, at sampling frequency f (dt = 1/f),
+
+    phi = exp(-beta dt),        sigma2 = q (1 - exp(-2 beta dt)) / (2 beta).
+
+A correlation time tau = 1/beta of hours sampled at kHz puts phi within 1e-7 of 1 (and within
+1e-12 for longer ones), so every formula here works with ``1 - phi`` and ``beta dt = -log(phi)``
+computed without cancellation (log1p, expm1 and series).
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float, PRNGKeyArray
+
+from ._base import NoiseProcess, _is_concrete, as_float, check_freq, check_positive
+
+_SERIES_TERMS = 24  # (1)^24/24! ~ 1.6e-24: the series below is exact to float64 for y <= 1
+
+
+def _exp_remainder3(y: Array) -> Array:
+    """``r(y) = exp(-y) - 1 + y - y^2/2 = sum_{k>=3} (-y)^k / k!`` for ``y >= 0``, to full precision.
+
+    The series (Horner form) is used for ``y <= 1``, where the closed form cancels; for ``y > 1``
+    the closed form loses at most a factor 16 (its terms are at most 16 |r(y)|).
+    """
+    small = y <= 1.0
+    ys = jnp.where(small, y, 0.0)
+    acc = jnp.ones_like(ys)
+    for k in range(_SERIES_TERMS, 3, -1):
+        acc = 1.0 - ys / k * acc
+    series = -(ys**3) / 6.0 * acc
+    yl = jnp.where(small, 1.0, y)
+    direct = jnp.expm1(-yl) + yl - 0.5 * yl * yl
+    return jnp.where(small, series, direct)
+
+
+def ar1_haar_wv(phi: ArrayLike, sigma2: ArrayLike, tau: ArrayLike) -> Array:
+    """Haar wavelet variance of a stationary AR(1) with innovation variance ``sigma2``.
+
+    With ``m = tau / 2``::
+
+        nu2 = 2 sigma2 [m - 3 phi - m phi^2 + 4 phi^(m+1) - phi^(2m+1)]
+              / (tau^2 (1 - phi)^2 (1 - phi^2)).
+
+    The bracket N(phi) has a triple root at phi = 1. For phi = exp(-b) > 0 it equals, exactly,
+    ``-3 r(b) - m r(2b) + 4 r((m+1) b) - r((2m+1) b)`` with ``r`` the third-order remainder of
+    exp(-y) (the constant, linear and quadratic terms cancel identically), which has no
+    catastrophic cancellation when ``x = m b <= 1``; for ``x > 1`` (or ``phi <= 0``) the form
+    ``N = m (1 - phi)(1 + phi) - phi (1 - a)(3 - a)``, ``a = phi^m``, is well conditioned.
+    """
+    phi = as_float(phi)
+    sigma2 = as_float(sigma2)
+    tau = as_float(tau)
+    m = 0.5 * tau
+    one_m_phi = 1.0 - phi  # exact (Sterbenz) for phi in [0.5, 2]
+    positive = phi > 0.0
+    b = beta_dt_from_phi(jnp.where(positive, phi, 0.5))
+    x = m * b
+    small = positive & (x <= 1.0)
+
+    bs = jnp.where(small, b, 0.0)
+    n_series = (
+        -3.0 * _exp_remainder3(bs)
+        - m * _exp_remainder3(2.0 * bs)
+        + 4.0 * _exp_remainder3((m + 1.0) * bs)
+        - _exp_remainder3((2.0 * m + 1.0) * bs)
+    )
+
+    # 1 - phi^m: -expm1(m log|phi|) avoids cancellation when |phi|^m is near 1; the sign of
+    # phi^m for negative phi only matters when m is odd (m = 1, tau = 2).
+    abs_phi = jnp.abs(phi)
+    log_abs_phi = jnp.log(jnp.where(abs_phi > 0.0, abs_phi, 1.0))
+    abs_a = jnp.where(abs_phi > 0.0, jnp.exp(m * log_abs_phi), 0.0)
+    m_odd = jnp.mod(m, 2.0) == 1.0
+    negative_a = (phi < 0.0) & m_odd
+    one_m_a = jnp.where(
+        negative_a, 1.0 + abs_a, jnp.where(abs_phi > 0.0, -jnp.expm1(m * log_abs_phi), 1.0)
+    )
+    a = jnp.where(negative_a, -abs_a, abs_a)
+    n_direct = m * one_m_phi * (1.0 + phi) - phi * one_m_a * (3.0 - a)
+
+    numerator = jnp.where(small, n_series, n_direct)
+    return 2.0 * sigma2 * numerator / (tau * tau * one_m_phi**3 * (1.0 + phi))
+
+
+def beta_dt_from_phi(phi: Array) -> Array:
+    """``beta dt = -log(phi)`` for 0 < phi < 1: through ``log1p(phi - 1)`` near 1 (where
+    ``phi - 1`` is exact), through ``log`` below 1/2 (where ``phi - 1`` would round away phi)."""
+    near_one = phi > 0.5
+    return jnp.where(
+        near_one, -jnp.log1p(jnp.where(near_one, phi, 1.0) - 1.0), -jnp.log(jnp.where(near_one, 0.5, phi))
+    )
+
+
+def _linear_recurrence(a: Array, b: Array) -> Array:
+    """x_k = a_k x_{k-1} + b_k (x_{-1} = 0) by a parallel (log-depth) associative scan."""
+
+    def combine(left, right):
+        a_l, b_l = left
+        a_r, b_r = right
+        return a_l * a_r, a_r * b_l + b_r
+
+    return jax.lax.associative_scan(combine, (a, b))[1]
+
+
+class GaussMarkov(NoiseProcess):
+    """First-order Gauss-Markov process as an AR(1): autoregression ``phi`` and innovation
+    variance ``sigma2`` (◇^2). Physical GM terms have 0 < phi < 1; any |phi| < 1 is a valid AR(1)
+    for the wavelet variance and the simulator.
+    """
+
+    phi: Float[Array, "*batch"] = eqx.field(converter=as_float)
+    sigma2: Float[Array, "*batch"] = eqx.field(converter=as_float)
+
+    kind: ClassVar[str] = "GM"
+    param_names: ClassVar[tuple[str, ...]] = ("phi", "sigma2")
+    kf_units: ClassVar[dict[str, str]] = {"sqrt_q": "◇/√s", "tau": "s"}
+
+    def __check_init__(self):
+        if _is_concrete(self.phi):
+            p = jnp.asarray(self.phi)
+            if not bool(jnp.all(jnp.isfinite(p) & (jnp.abs(p) < 1.0))):
+                shown = p.item() if p.ndim == 0 else p.tolist()
+                raise ValueError(f"GM: phi must satisfy |phi| < 1 (a stationary AR(1)), got {shown!r}")
+        check_positive(self.kind, "sigma2", self.sigma2)
+
+    @classmethod
+    def from_continuous(cls, sqrt_q: ArrayLike, tau: ArrayLike, freq: ArrayLike) -> GaussMarkov:
+        """``phi = exp(-beta dt)``, ``sigma2 = q (1 - exp(-2 beta dt)) / (2 beta)``, ``beta = 1/tau``.
+
+        ``sqrt_q`` in ◇/√s, correlation time ``tau`` in s, ``freq`` in Hz.
+        """
+        check_freq(freq)
+        check_positive(cls.kind, "sqrt_q", sqrt_q)
+        check_positive(cls.kind, "tau", tau)
+        q = jnp.square(as_float(sqrt_q))
+        beta_dt = 1.0 / (as_float(tau) * freq)
+        phi = jnp.exp(-beta_dt)
+        sigma2 = q * as_float(tau) * 0.5 * -jnp.expm1(-2.0 * beta_dt)
+        return cls(phi, sigma2)
+
+    def to_continuous(self, freq: ArrayLike) -> dict[str, Array]:
+        """``beta = -log(phi) f``, ``q = 2 beta sigma2 / (1 - exp(-2 beta dt))``; returns
+        ``sqrt_q`` (◇/√s) and the correlation time ``tau = 1/beta`` (s). Requires 0 < phi < 1.
+        """
+        check_freq(freq)
+        if _is_concrete(self.phi) and not bool(jnp.all(self.phi > 0.0)):
+            raise ValueError(
+                f"GM: phi = {jnp.asarray(self.phi).tolist()!r} <= 0 has no continuous-time Gauss-Markov "
+                "equivalent (it needs 0 < phi < 1)"
+            )
+        beta_dt = beta_dt_from_phi(self.phi)
+        beta = beta_dt * freq
+        q = 2.0 * beta * self.sigma2 / -jnp.expm1(-2.0 * beta_dt)
+        return {"sqrt_q": jnp.sqrt(q), "tau": 1.0 / beta}
+
+    @property
+    def stationary_variance(self) -> Array:
+        """``sigma2 / (1 - phi^2)`` (◇^2)."""
+        return self.sigma2 / ((1.0 - self.phi) * (1.0 + self.phi))
+
+    def theoretical_wv(self, tau: ArrayLike) -> Array:
+        """The AR(1) Haar wavelet variance; see :func:`ar1_haar_wv`."""
+        return ar1_haar_wv(self.phi, self.sigma2, tau)
+
+    def simulate(self, key: PRNGKeyArray, n: int) -> Array:
+        """``x_0 ~ N(0, sigma2/(1-phi^2))``, ``x_{k+1} = phi x_k + eta_k``, by a parallel scan."""
+        dtype = self.sigma2.dtype
+        z = jax.random.normal(key, (n,), dtype=dtype)
+        scale = jnp.sqrt(self.sigma2)
+        b = scale * z
+        b = b.at[0].set(jnp.sqrt(self.stationary_variance) * z[0])
+        a = jnp.broadcast_to(self.phi.astype(dtype), (n,))
+        return _linear_recurrence(a, b)
+
+    def to_unconstrained(self) -> Float[Array, " 2"]:
+        # phi = exp(-exp(u0)) keeps 0 < phi < 1 and resolves phi near 1 through beta dt.
+        return jnp.stack([jnp.log(beta_dt_from_phi(self.phi)), jnp.log(self.sigma2)])
+
+    @classmethod
+    def from_unconstrained(cls, u: Float[Array, " 2"]) -> GaussMarkov:
+        return cls(jnp.exp(-jnp.exp(u[0])), jnp.exp(u[1]))
