@@ -12,6 +12,7 @@ jax.config.update("jax_enable_x64", True)
 _NEWTON_STEPS = 60
 
 
+@jax.jit
 def chi2_ppf(p: ArrayLike, df: ArrayLike) -> Array:
     """The p-quantile x of the chi-square law with ``df`` (real, > 0) degrees of freedom:
     ``P(df/2, x/2) = p`` with P the regularized lower incomplete gamma function.

@@ -78,61 +78,102 @@ def biweight_tuning(eff: ArrayLike) -> Array:
 
 _MAX_PROBES = 64
 _MAX_NEWTON = 60
+_MAX_POLISH = 8
+_SUBSAMPLE = 2**16
 
 
-def biweight_scale(w: Array, c: ArrayLike, a: ArrayLike) -> Array:
-    """The biweight M-estimate of ``s = sigma^2`` of zero-mean coefficients ``w``: the largest
-    root of ``g(s) = mean rho(w / sqrt s) - a``.
+def _g_and_slope(w2, valid, count, c2, a, ls):
+    """``g(log s) = mean rho(w / sqrt s) - a`` and ``dg / dlog s``, accumulated in float64."""
+    t = w2 * jnp.exp(-ls).astype(w2.dtype)
+    u = t / c2.astype(w2.dtype)
+    v = jnp.where(u <= 1.0, 1.0 - u, 0.0)
+    v3 = v * v * v
+    rho = t * v3 * v
+    drho = -t * v3 * (1.0 - 5.0 * u)
 
-    g also vanishes at smaller s (where most points are rejected, and, for multimodal data, in
-    between), so the root is bracketed from above: since rho(r) <= r^2, g < 0 for every
-    ``s > mean(w^2) / a``; s is halved from there until g >= 0. Newton's method on log s then
-    converges inside the bracket, falling back to bisection when a step leaves it. Sums are
-    accumulated in float64 whatever the dtype of ``w``.
-    """
-    c2 = jnp.asarray(c, jnp.float64) ** 2
-    w2 = w * w
-    a = jnp.asarray(a, jnp.float64)
+    def mean(x):
+        return jnp.sum(jnp.where(valid, x, 0.0), dtype=jnp.float64) / count
 
-    def g_and_slope(ls):
-        t = w2 * jnp.exp(-ls).astype(w.dtype)
-        u = t / c2.astype(w.dtype)
-        v = jnp.where(u <= 1.0, 1.0 - u, 0.0)
-        v3 = v * v * v
-        rho = t * v3 * v
-        drho = -t * v3 * (1.0 - 5.0 * u)  # d rho / d log s
-        return jnp.mean(rho, dtype=jnp.float64) - a, jnp.mean(drho, dtype=jnp.float64)
+    return mean(rho) - a, mean(drho)
 
-    ms = jnp.mean(w2, dtype=jnp.float64)
+
+def _solve_bracketed(w2, valid, count, c2, a):
+    """The largest root of g, bracketed from above (see :func:`biweight_scale`)."""
+    ms = jnp.sum(jnp.where(valid, w2, 0.0), dtype=jnp.float64) / count
     hi0 = jnp.log(jnp.maximum(ms, jnp.finfo(jnp.float64).tiny) / a)
     log2 = jnp.log(2.0)
 
     def probe_cond(state):
-        i, ls, g = state
+        i, _, g = state
         return (i < _MAX_PROBES) & (g < 0.0)
 
     def probe_body(state):
         i, ls, _ = state
         ls = ls - log2
-        return i + 1, ls, g_and_slope(ls)[0]
+        return i + 1, ls, _g_and_slope(w2, valid, count, c2, a, ls)[0]
 
     _, lo, _ = jax.lax.while_loop(probe_cond, probe_body, (0, hi0, jnp.float64(-1.0)))
     hi = jnp.minimum(lo + log2, hi0)
+    return _newton(w2, valid, count, c2, a, lo, hi, 0.5 * (lo + hi), _MAX_NEWTON)
+
+
+def _newton(w2, valid, count, c2, a, lo, hi, ls0, max_iter):
+    """Newton on log s inside the bracket [lo, hi] (g(lo) >= 0 > g(hi)), bisecting when a step
+    leaves it; returns (log s, g, slope) at the last iterate."""
 
     def cond(state):
-        i, lo, hi, ls, step = state
-        return (i < _MAX_NEWTON) & (jnp.abs(step) > 1e-14) & (hi - lo > 1e-14)
+        i, lo, hi, ls, step, _, _ = state
+        return (i < max_iter) & (jnp.abs(step) > 1e-14) & (hi - lo > 1e-14)
 
     def body(state):
-        i, lo, hi, ls, _ = state
-        g, slope = g_and_slope(ls)
+        i, lo, hi, ls, _, _, _ = state
+        g, slope = _g_and_slope(w2, valid, count, c2, a, ls)
         lo = jnp.where(g >= 0.0, ls, lo)
         hi = jnp.where(g < 0.0, ls, hi)
         newton = ls - g / jnp.where(slope < 0.0, slope, -1.0)
         ok = (slope < 0.0) & (newton > lo) & (newton < hi)
         new = jnp.where(ok, newton, 0.5 * (lo + hi))
-        return i + 1, lo, hi, new, new - ls
+        return i + 1, lo, hi, new, new - ls, g, slope
 
-    ls0 = 0.5 * (lo + hi)
-    _, _, _, ls, _ = jax.lax.while_loop(cond, body, (0, lo, hi, ls0, jnp.float64(1.0)))
+    init = (0, lo, hi, ls0, jnp.float64(1.0), jnp.float64(jnp.inf), jnp.float64(0.0))
+    _, _, _, ls, _, g, slope = jax.lax.while_loop(cond, body, init)
+    return ls, g, slope
+
+
+def biweight_scale(
+    w: Array, c: ArrayLike, a: ArrayLike, *, valid: Array | None = None, count: int | None = None
+) -> Array:
+    """The biweight M-estimate of ``s = sigma^2`` of zero-mean coefficients ``w``: the largest
+    root of ``g(s) = mean rho(w / sqrt s) - a``.
+
+    g also vanishes at smaller s (where most points are rejected, and, for multimodal data, in
+    between), so the root is bracketed from above: since rho(r) <= r^2, g < 0 for every
+    ``s > mean(w^2) / a``; s is halved from there until g >= 0, and Newton's method on log s
+    converges inside the bracket, bisecting when a step leaves it.
+
+    For speed the root is first found on a strided subsample of about 2^16 points and then
+    polished by Newton steps on all of ``w`` (quadratic convergence: a few passes); if the
+    polish does not land on a root of the decreasing branch, the full bracketed search runs on
+    all of ``w``. Sums are accumulated in float64 whatever the dtype of ``w``; ``valid`` masks
+    the entries to use (``count`` of them, a static int).
+    """
+    n = w.shape[0]
+    if valid is None:
+        valid, count = jnp.ones(w.shape, bool), n
+    c2 = jnp.asarray(c, jnp.float64) ** 2
+    a = jnp.asarray(a, jnp.float64)
+    w2 = w * w
+    stride = max(1, count // _SUBSAMPLE)
+    if stride == 1:
+        return jnp.exp(_solve_bracketed(w2, valid, count, c2, a)[0])
+
+    sub = w2[:count:stride]
+    sub_valid = jnp.ones(sub.shape, bool)
+    ls_sub = _solve_bracketed(sub, sub_valid, sub.shape[0], c2, a)[0]
+    wide = jnp.float64(jnp.inf)
+    ls, g, slope = _newton(w2, valid, count, c2, a, -wide, wide, ls_sub, _MAX_POLISH)
+    converged = (jnp.abs(g) < 1e-9) & (slope < 0.0)
+    ls = jax.lax.cond(
+        converged, lambda: ls, lambda: _solve_bracketed(w2, valid, count, c2, a)[0]
+    )
     return jnp.exp(ls)

@@ -92,15 +92,27 @@ class WaveletVariance(eqx.Module):
 
 
 def _pyramid_levels(xc: Array, levels: int, per_level):
-    """Call ``per_level(j, W_j)`` for j = 1..levels with the non-boundary coefficients W_j."""
+    """Call ``per_level(w, valid, count)`` for j = 1..levels, ``w`` the level-j coefficients
+    ``tau_j W_{j,t}`` on a full-length array, valid where ``valid`` (``count`` of them).
+
+    The block sums are kept at full length N: ``S_j = S_{j-1}[t] + S_{j-1}[t + m]`` is a dilated
+    ``reduce_window`` with zero padding, and ``tau_j W_j = S_j - 2 S_{j-1}``. Slices of the long
+    arrays are avoided on purpose: XLA:CPU lowers a fused slice about ten times slower than an
+    aligned elementwise pass, and this keeps every level one aligned pass.
+    """
     s = xc
+    n = xc.shape[0]
+    t = jax.lax.iota(jnp.int32, n)
+    valid_len = n
     out = []
     for j in range(1, levels + 1):
         m = 2 ** (j - 1)
-        a, b = s[m:], s[:-m]
-        out.append(per_level(j, (a - b) / (2.0 * m)))
-        if j < levels:
-            s = a + b
+        s_next = jax.lax.reduce_window(
+            s, jnp.zeros((), s.dtype), jax.lax.add, (2,), (1,), [(0, m)], window_dilation=(m,)
+        )
+        valid_len -= m
+        out.append(per_level(s_next - 2.0 * s, t < valid_len, valid_len))
+        s = s_next
     return out
 
 
@@ -108,12 +120,18 @@ def _pyramid_levels(xc: Array, levels: int, per_level):
 def _wv_core(x: Array, levels: int, robust: bool, c: Array, dtype) -> Array:
     x = x.astype(jnp.float64) if dtype == jnp.float64 else x
     xc = (x - jnp.mean(x, dtype=jnp.float64)).astype(dtype)
+    scale2 = (2.0 ** jnp.arange(1, levels + 1)) ** 2
     if robust:
         a = biweight_constants(c)[0]
-        fn = lambda j, w: biweight_scale(w, c, a)  # noqa: E731
+
+        def fn(w, valid, count):
+            return biweight_scale(w, c, a, valid=valid, count=count)
     else:
-        fn = lambda j, w: jnp.mean(jnp.square(w), dtype=jnp.float64)  # noqa: E731
-    return jnp.stack(_pyramid_levels(xc, levels, fn))
+
+        def fn(w, valid, count):
+            return jnp.sum(jnp.where(valid, w * w, 0.0), dtype=jnp.float64) / count
+
+    return jnp.stack(_pyramid_levels(xc, levels, fn)) / scale2
 
 
 @partial(jax.jit, static_argnames=("levels", "chunk"))

@@ -1,0 +1,114 @@
+"""Reading recordings and writing results at the boundary: clear errors, atomic writes."""
+
+from __future__ import annotations
+
+import csv
+import gzip
+import io
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+SEPARATORS = {"comma": ",", "semicolon": ";", "tab": "\t", "whitespace": None}
+
+
+def _open_text(path: Path):
+    if not path.exists():
+        raise FileNotFoundError(f"no such file: {path}")
+    if path.suffix == ".gz":
+        return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8")
+    return open(path, encoding="utf-8", newline="")
+
+
+def read_column(path: str | Path, column: str | int | None = None, *, sep: str | None = ",",
+                header: bool = True) -> list[float]:
+    """One numeric column of a CSV/text file (``.gz`` allowed), as floats.
+
+    ``column`` is a header name or a 0-based index (default: the first column). A cell that is
+    not a finite number raises ``ValueError`` naming its row (1-based, as in a spreadsheet) and
+    column; nothing is silently dropped.
+    """
+    path = Path(path)
+    with _open_text(path) as fh:
+        rows = (line.split() for line in fh) if sep is None else csv.reader(fh, delimiter=sep)
+        names: list[str] | None = None
+        values: list[float] = []
+        idx: int | None = None
+        for lineno, row in enumerate(rows, start=1):
+            if not row or all(not c.strip() for c in row):
+                continue
+            if header and names is None:
+                names = [c.strip() for c in row]
+                idx = _column_index(column, names, path)
+                continue
+            if idx is None:
+                idx = _column_index(column, None, path, ncols=len(row))
+            if idx >= len(row):
+                raise ValueError(f"{path}: row {lineno} has {len(row)} fields; column {idx} is missing")
+            cell = row[idx].strip()
+            try:
+                v = float(cell)
+            except ValueError:
+                raise ValueError(
+                    f"{path}: row {lineno}, column {_label(names, idx)}: {cell!r} is not a number"
+                ) from None
+            if not math.isfinite(v):
+                raise ValueError(f"{path}: row {lineno}, column {_label(names, idx)}: {cell!r} is not finite")
+            values.append(v)
+    if not values:
+        raise ValueError(f"{path}: no data rows")
+    return values
+
+
+def _label(names, idx):
+    return repr(names[idx]) if names else str(idx)
+
+
+def _column_index(column, names, path, ncols=None) -> int:
+    if column is None:
+        return 0
+    if isinstance(column, int) or (isinstance(column, str) and column.isdigit()):
+        i = int(column)
+        n = len(names) if names else ncols
+        if i >= n:
+            raise ValueError(f"{path}: column index {i} out of range (the file has {n} columns)")
+        return i
+    if names is None:
+        raise ValueError(f"{path}: column {column!r} given by name but the file has no header")
+    if column not in names:
+        raise ValueError(f"{path}: no column {column!r}; the columns are {names}")
+    return names.index(column)
+
+
+def write_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename, so
+    that a reader never sees a half-written file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_figure_atomic(fig, path: str | Path) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=120, bbox_inches="tight")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def dumps(obj) -> str:
+    return json.dumps(obj, indent=1, allow_nan=False)
