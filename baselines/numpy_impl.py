@@ -1,0 +1,37 @@
+"""Plain numpy versions: the noise simulator (with the usual Python loop for the AR(1)) and the
+prefix-sum Haar wavelet variance."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def simulate_model(rng: np.random.Generator, n: int, sigma2: float, q2: float, phi: float, gm_sigma2: float,
+                   gamma2: float, mu: float) -> np.ndarray:
+    x = np.sqrt(sigma2) * rng.standard_normal(n)
+    y = rng.random(n + 1)
+    x += np.sqrt(12 * q2) * np.diff(y)
+    eta = np.sqrt(gm_sigma2) * rng.standard_normal(n)
+    gm = np.empty(n)
+    gm[0] = np.sqrt(gm_sigma2 / (1 - phi * phi)) * eta[0] / np.sqrt(gm_sigma2)
+    for k in range(1, n):  # the loop a user writes (or lfilter, which needs scipy)
+        gm[k] = phi * gm[k - 1] + eta[k]
+    x += gm
+    x[1:] += np.cumsum(np.sqrt(gamma2) * rng.standard_normal(n - 1))
+    x += mu * np.arange(n)
+    return x
+
+
+def haar_wv_prefix(x: np.ndarray, levels: int, centre: bool = True) -> np.ndarray:
+    """Haar MODWT WV from one prefix sum: W = (C[t+tau] - 2 C[t+m] + C[t]) / tau."""
+    x = np.asarray(x, dtype=np.float64)
+    if centre:
+        x = x - x.mean()
+    c = np.concatenate([[0.0], np.cumsum(x)])
+    n = x.size
+    out = np.empty(levels)
+    for j in range(1, levels + 1):
+        tau, m = 2**j, 2 ** (j - 1)
+        w = (c[tau:] - 2 * c[m : n + 1 - m] + c[: n + 1 - tau]) / tau
+        out[j - 1] = np.mean(w * w)
+    return out
