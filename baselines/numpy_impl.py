@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def simulate_model(rng: np.random.Generator, n: int, sigma2: float, q2: float, phi: float, gm_sigma2: float,
+def simulate_model(seed: int, n: int, sigma2: float, q2: float, phi: float, gm_sigma2: float,
                    gamma2: float, mu: float) -> np.ndarray:
+    rng = np.random.default_rng(seed)
     x = np.sqrt(sigma2) * rng.standard_normal(n)
     y = rng.random(n + 1)
     x += np.sqrt(12 * q2) * np.diff(y)
@@ -35,3 +36,16 @@ def haar_wv_prefix(x: np.ndarray, levels: int, centre: bool = True) -> np.ndarra
         w = (c[tau:] - 2 * c[m : n + 1 - m] + c[: n + 1 - tau]) / tau
         out[j - 1] = np.mean(w * w)
     return out
+
+
+def haar_wv_prefix_list(x, levels: int, centre: bool = True) -> list[float]:
+    """``haar_wv_prefix`` on any array-like (a JAX array too), as plain floats."""
+    return [float(v) for v in haar_wv_prefix(np.asarray(x), levels, centre)]
+
+
+def oadev_octaves(x, levels: int):
+    """AllanTools' overlapping Allan deviation at the octave scales 2^1..2^levels."""
+    import allantools
+
+    taus = 2.0 ** np.arange(1, levels + 1)
+    return allantools.oadev(np.asarray(x), rate=1.0, data_type="freq", taus=taus)

@@ -53,12 +53,10 @@ def main(argv=None) -> str:
         ("sim.imu_models NoiseModel.simulate (jit, warm)", t_sim),
     ]
     if args.numpy_loop:
-        import numpy as np
-
         from baselines.numpy_impl import simulate_model
 
         t = time.perf_counter()
-        simulate_model(np.random.default_rng(0), n, **params)
+        simulate_model(0, n, **params)
         rows.append(("plain numpy + Python loop for GM", time.perf_counter() - t))
     lines = [
         f"# Simulation benchmark: WN+QN+GM+RW+DR, N = {n:,}",

@@ -62,23 +62,21 @@ def main(argv=None) -> str:
         rows.append(("ours, classic + full covariance",
                      _best(lambda x=x: wavelet_variance(x, cov=True).cov, 1)))
         if args.baselines:
-            import allantools
-            import numpy as np
+            from baselines.numpy_impl import haar_wv_prefix_list, oadev_octaves
 
-            from baselines.numpy_impl import haar_wv_prefix
-
-            xn = np.asarray(x)
+            xh = jax.device_get(x)
             t = time.perf_counter()
-            haar_wv_prefix(xn, levels)
+            haar_wv_prefix_list(xh, levels)
             rows.append(("plain numpy prefix sum (centred)", time.perf_counter() - t))
-            taus = 2.0 ** np.arange(1, levels + 1)
             t = time.perf_counter()
-            allantools.oadev(xn, rate=1.0, data_type="freq", taus=taus)
+            oadev_octaves(xh, levels)
             rows.append(("AllanTools oadev at the same octave scales", time.perf_counter() - t))
             if n == max(args.sizes):
-                ref = np.asarray(wavelet_variance(x).nu2)
-                raw = haar_wv_prefix(xn, levels, centre=False)
-                f32 = np.asarray(wavelet_variance(x, dtype=jnp.float32).nu2)
+                ref = [float(v) for v in wavelet_variance(x).nu2]
+                raw = haar_wv_prefix_list(xh, levels, centre=False)
+                f32 = [float(v) for v in wavelet_variance(x, dtype=jnp.float32).nu2]
+                err_raw = [abs(r / e - 1) for r, e in zip(raw, ref, strict=True)]
+                err_f32 = [abs(r / e - 1) for r, e in zip(f32, ref, strict=True)]
                 acc_lines += [
                     f"## Accuracy on the stress series (N = {n:,}: 9.81 + 1e-4 N(0,1))",
                     "",
@@ -86,10 +84,8 @@ def main(argv=None) -> str:
                     "|---:|---:|---:|",
                 ]
                 for j in range(min(levels, 8)):
-                    acc_lines.append(f"| {j + 1} | {abs(raw[j] / ref[j] - 1):.2e} | {abs(f32[j] / ref[j] - 1):.2e} |")
-                acc_lines.append(
-                    f"| max over all {levels} | {np.max(np.abs(raw / ref - 1)):.2e} | {np.max(np.abs(f32 / ref - 1)):.2e} |"
-                )
+                    acc_lines.append(f"| {j + 1} | {err_raw[j]:.2e} | {err_f32[j]:.2e} |")
+                acc_lines.append(f"| max over all {levels} | {max(err_raw):.2e} | {max(err_f32):.2e} |")
                 acc_lines.append("")
                 acc_lines.append("(reference: the float64 pyramid, exact to 1e-12 on the dyadic version of this "
                                  "series in tests/estimator/test_wavelet_variance.py)")
