@@ -16,16 +16,7 @@ import time
 import jax
 
 from sim.imu_models import Drift, GaussMarkov, NoiseModel, QuantizationNoise, RandomWalk, WhiteNoise
-
-
-def _time(fn, repeat=5):
-    jax.block_until_ready(fn())  # compile / warm up
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        jax.block_until_ready(fn())
-        best = min(best, time.perf_counter() - t)
-    return best
+from validation.timing import best_warm_time
 
 
 def main(argv=None) -> str:
@@ -44,9 +35,9 @@ def main(argv=None) -> str:
     sim = jax.jit(lambda m, k: m.simulate(k, n))
     normal = jax.jit(lambda k: jax.random.normal(k, (n,)))
     draws = jax.jit(lambda k: (jax.random.normal(k, (3, n)), jax.random.uniform(k, (n + 1,))))
-    t_sim = _time(lambda: sim(model, key))
-    t_floor = _time(lambda: normal(key))
-    t_draws = _time(lambda: draws(key))
+    t_sim = best_warm_time(lambda: sim(model, key))
+    t_floor = best_warm_time(lambda: normal(key))
+    t_draws = best_warm_time(lambda: draws(key))
     rows = [
         ("jax.random.normal, N variates (floor)", t_floor),
         ("jax.random, the 3N normal + N uniform variates the model needs", t_draws),

@@ -18,16 +18,7 @@ import jax
 import jax.numpy as jnp
 
 from estimator import default_levels, wavelet_variance
-
-
-def _best(fn, repeat):
-    jax.block_until_ready(fn())
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        jax.block_until_ready(fn())
-        best = min(best, time.perf_counter() - t)
-    return best
+from validation.timing import best_warm_time
 
 
 def main(argv=None) -> str:
@@ -53,14 +44,14 @@ def main(argv=None) -> str:
         x.block_until_ready()
         levels = default_levels(n)
         rows = []
-        t_cls = _best(lambda x=x: wavelet_variance(x).nu2, args.repeat)
+        t_cls = best_warm_time(lambda x=x: wavelet_variance(x).nu2, args.repeat)
         rows.append(("ours, classic float64", t_cls))
         rows.append(("ours, classic float32 path",
-                     _best(lambda x=x: wavelet_variance(x, dtype=jnp.float32).nu2, args.repeat)))
+                     best_warm_time(lambda x=x: wavelet_variance(x, dtype=jnp.float32).nu2, args.repeat)))
         rows.append(("ours, robust (biweight, eff 0.6)",
-                     _best(lambda x=x: wavelet_variance(x, robust=True).nu2, 1)))
+                     best_warm_time(lambda x=x: wavelet_variance(x, robust=True).nu2, 1)))
         rows.append(("ours, classic + full covariance",
-                     _best(lambda x=x: wavelet_variance(x, cov=True).cov, 1)))
+                     best_warm_time(lambda x=x: wavelet_variance(x, cov=True).cov, 1)))
         if args.baselines:
             from baselines.numpy_impl import haar_wv_prefix_list, oadev_octaves
 
