@@ -134,6 +134,22 @@ def _wv_core(x: Array, levels: int, robust: bool, c: Array, dtype) -> Array:
     return jnp.stack(_pyramid_levels(xc, levels, fn)) / scale2
 
 
+def _smooth_length(n: int) -> int:
+    """The smallest integer >= n with no prime factor above 5."""
+    best = 1 << max(n - 1, 0).bit_length()
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            p = p35
+            while p < n:
+                p *= 2
+            best = min(best, p)
+            p35 *= 3
+        p5 *= 5
+    return best
+
+
 @partial(jax.jit, static_argnames=("levels", "chunk"))
 def _gaussian_cov_core(x: Array, levels: int, chunk: int = 2**15) -> Array:
     """``C_ik = int G_i(f) G_k(f) df`` with ``G_j = |H_j(f)|^2 S_x(f)`` from the periodogram of the
@@ -141,27 +157,33 @@ def _gaussian_cov_core(x: Array, levels: int, chunk: int = 2**15) -> Array:
     d = jnp.diff(x.astype(jnp.float64))
     d = d - jnp.mean(d)
     p = d.shape[0]
-    spec = jnp.abs(jnp.fft.rfft(d)) ** 2 / p  # I_d(f_k), f_k = k / p
-    k_max = (p - 1) // 2  # strictly inside (0, 1/2): chi-square(2) ordinates only
+    n_fft = _smooth_length(p)  # zero padding to a 2-3-5-smooth length: a prime factor makes the FFT 5x slower
+    spec = jnp.abs(jnp.fft.rfft(d, n=n_fft)) ** 2 / p  # I_d(f_k), f_k = k / n_fft
+    k_max = (n_fft - 1) // 2  # strictly inside (0, 1/2): chi-square(2) ordinates only
     n_chunks = -(-k_max // chunk)
     k = jnp.arange(1, n_chunks * chunk + 1)
     valid = k <= k_max
-    spec = jnp.where(valid, spec[jnp.minimum(k, p // 2)], 0.0).reshape(n_chunks, chunk)
-    f = (k / p).reshape(n_chunks, chunk)
-    m = 2.0 ** jnp.arange(levels)  # half-widths 2^(j-1)
-    tau = 2.0 * m
+    spec = jnp.where(valid, spec[jnp.minimum(k, n_fft // 2)], 0.0).reshape(n_chunks, chunk)
+    f = (k / n_fft).reshape(n_chunks, chunk)
+    tau = 2.0 ** jnp.arange(1, levels + 1)
 
     def body(acc, fs):
         f_c, s_c = fs
-        sf = jnp.sin(jnp.pi * f_c)
-        ratio = jnp.sin(jnp.pi * f_c[None, :] * m[:, None]) / sf[None, :]
+        sf2 = jnp.square(jnp.sin(jnp.pi * f_c))
+        # sin^2(pi f m) for m = 2^(j-1) by the doubling sin^2(2a) = 4 sin^2(a) (1 - sin^2(a)):
+        # its rounding error doubles per level, 2^J eps ~ 1e-10 at J = 20, ample for a covariance
+        rows, sn2 = [], sf2
+        for _ in range(levels):
+            rows.append(sn2)
+            sn2 = 4.0 * sn2 * (1.0 - sn2)
+        ratio2 = jnp.stack(rows, axis=1) / sf2[:, None]  # [chunk, J]
         # |H_j|^2 S_x = [4 sin^4(pi f m) / (tau^2 sin^2(pi f))] I_d / (4 sin^2(pi f))
-        g = ratio**4 / (tau[:, None] ** 2) * s_c[None, :]
-        return acc + g @ g.T, None
+        g = jnp.square(ratio2) / (tau[None, :] ** 2) * s_c[:, None]
+        return acc + g.T @ g, None
 
     acc, _ = jax.lax.scan(body, jnp.zeros((levels, levels)), (f, spec))
-    # two-sided integral (x2) over a grid of spacing 1/p, with E[I^2] = 2 S^2 (/2)
-    return acc / p
+    # two-sided integral (x2) over a grid of spacing 1/n_fft, with E[I^2] = 2 S^2 (/2)
+    return acc / n_fft
 
 
 def _check_series(x) -> Array:
@@ -211,18 +233,28 @@ def wavelet_variance(
             f"levels = {levels!r} is not available for N = {n} samples: expected an integer in "
             f"1..{max_levels(n)} (level j needs 2^j <= N)"
         )
-    if robust:
-        if tuning is None:
-            if not 0.0 < eff < 1.0:
-                raise ValueError(f"eff must be in (0, 1), got {eff!r}")
-            c = biweight_tuning(eff)
-        else:
-            if not tuning > 0:
-                raise ValueError(f"tuning constant must be > 0, got {tuning!r}")
-            c = jnp.float64(tuning)
-        delivered = float(biweight_constants(c)[1])
+    c, delivered = robust_constants(robust, eff, tuning)
+    return _assemble(x, levels, robust, c, delivered, cov, dtype)
+
+
+def robust_constants(robust: bool, eff: float, tuning: float | None) -> tuple[Array, float]:
+    """The biweight constant c and the delivered Gaussian efficiency (c = inf, 1 when classic)."""
+    if not robust:
+        return jnp.float64(jnp.inf), 1.0
+    if tuning is None:
+        if not 0.0 < eff < 1.0:
+            raise ValueError(f"eff must be in (0, 1), got {eff!r}")
+        c = biweight_tuning(eff)
     else:
-        c, delivered = jnp.float64(jnp.inf), 1.0
+        if not tuning > 0:
+            raise ValueError(f"tuning constant must be > 0, got {tuning!r}")
+        c = jnp.float64(tuning)
+    return c, float(biweight_constants(c)[1])
+
+
+def _assemble(x: Array, levels: int, robust: bool, c: Array, delivered: float, cov: bool, dtype) -> WaveletVariance:
+    """The traceable part of :func:`wavelet_variance` (usable under ``jit`` and ``vmap``)."""
+    n = x.shape[0]
     nu2 = _wv_core(x, levels, robust, c, dtype)
     scales = 2.0 ** jnp.arange(1, levels + 1)
     n_coef = n - 2 ** jnp.arange(1, levels + 1) + 1

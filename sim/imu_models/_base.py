@@ -73,6 +73,10 @@ class NoiseProcess(eqx.Module):
     """Names of the discrete (estimated) parameters, in the order of ``to_unconstrained``."""
     kf_units: eqx.AbstractClassVar[dict[str, str]]
     """Kalman-filter (continuous-time) parameter names with their units, ``◇`` the signal's unit."""
+    amplitude_index: ClassVar[int] = 0
+    """Index in ``to_unconstrained`` of ``log(a)``, where the wavelet variance is proportional to
+    ``a`` with the other parameters fixed (sigma2, gamma2, q2, mu^2). The estimator uses it to
+    solve for all amplitudes at once as a linear (non-negative least-squares) problem."""
 
     @abc.abstractmethod
     def to_continuous(self, freq: ArrayLike) -> dict[str, Array]:

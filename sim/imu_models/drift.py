@@ -50,9 +50,9 @@ class Drift(NoiseProcess):
         return self.mu * jnp.arange(n, dtype=self.mu.dtype)
 
     def to_unconstrained(self) -> Float[Array, " 1"]:
-        # The WV identifies |mu| only: optimise log|mu|.
-        return jnp.log(jnp.abs(self.mu))[None]
+        # The WV identifies |mu| only and is proportional to mu^2: optimise log(mu^2).
+        return jnp.log(jnp.square(self.mu))[None]
 
     @classmethod
     def from_unconstrained(cls, u: Float[Array, " 1"]) -> Drift:
-        return cls(jnp.exp(u[0]))
+        return cls(jnp.exp(0.5 * u[0]))

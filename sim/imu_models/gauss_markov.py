@@ -66,13 +66,10 @@ def ar1_haar_wv(phi: ArrayLike, sigma2: ArrayLike, tau: ArrayLike) -> Array:
     small = positive & (x <= 1.0)
 
     bs = jnp.where(small, b, 0.0)
-    n_series = (
-        -3.0 * _exp_remainder3(bs)
-        - m * _exp_remainder3(2.0 * bs)
-        + 4.0 * _exp_remainder3((m + 1.0) * bs)
-        - _exp_remainder3((2.0 * m + 1.0) * bs)
-    )
-
+    # the four remainders in one call: one traced series instead of four
+    ys = jnp.stack(jnp.broadcast_arrays(bs, 2.0 * bs, (m + 1.0) * bs, (2.0 * m + 1.0) * bs))
+    r = _exp_remainder3(ys)
+    n_series = -3.0 * r[0] - m * r[1] + 4.0 * r[2] - r[3]
     # 1 - phi^m: -expm1(m log|phi|) avoids cancellation when |phi|^m is near 1; the sign of
     # phi^m for negative phi only matters when m is odd (m = 1, tau = 2).
     abs_phi = jnp.abs(phi)
@@ -122,6 +119,7 @@ class GaussMarkov(NoiseProcess):
     kind: ClassVar[str] = "GM"
     param_names: ClassVar[tuple[str, ...]] = ("phi", "sigma2")
     kf_units: ClassVar[dict[str, str]] = {"sqrt_q": "◇/√s", "tau": "s"}
+    amplitude_index: ClassVar[int] = 1
 
     def __check_init__(self):
         if _is_concrete(self.phi):

@@ -1,0 +1,379 @@
+"""The Generalized Method of Wavelet Moments: fit a noise model to an empirical wavelet variance.
+
+    theta_hat = argmin_theta (nu_hat - nu(theta))^T Omega (nu_hat - nu(theta)),
+
+with ``nu(theta) = sum_k nu_k(theta_k)`` the model's theoretical Haar WV at scales 2^1..2^J and
+``Omega = V^-1`` the inverse of the asymptotic covariance of ``nu_hat`` (its diagonal only with
+``weighting="diag"``). The objective is written as ``|W (nu_hat - nu(theta))|^2`` with
+``Omega = W^T W`` and minimised by Levenberg-Marquardt (optimistix) on the whitened residuals,
+in the unconstrained parameters of each process (log variances, ``log(beta dt)`` for GM), with
+exact Jacobians by forward-mode autodiff.
+
+Global and deterministic by construction:
+
+1. Starting values come from the data (:mod:`estimator.starts`): a grid over the GM correlation
+   times with an exact non-negative least-squares solve for all amplitudes at each point.
+2. Every sub-model (each non-empty subset of the components) is fitted too, in order of size,
+   and the fit of each sub-model with one component fewer is a start of the larger one, its
+   missing component at a negligible amplitude. Levenberg-Marquardt never accepts a step that
+   raises the objective, so a model never ends worse than any model it contains.
+3. All starts of a size run as one vmapped batch; the best is kept. GM terms are reported in
+   order of increasing correlation time, and the model string's order does not matter.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import lineax as lx
+import optimistix as optx
+from jaxtyping import Array, ArrayLike, Bool, Float, Int
+
+from sim.imu_models import NoiseModel
+
+from .gof import gof_p_value
+from .layout import LOG_BETA_DT_RANGE, Layout, layout_of
+from .starts import grid_starts, subsets
+from .wavelet_variance import (
+    WaveletVariance,
+    _assemble,
+    _check_series,
+    default_levels,
+    max_levels,
+    robust_constants,
+)
+
+jax.config.update("jax_enable_x64", True)
+
+WEIGHTINGS = ("diag", "full")
+BOUNDARY_SHARE = 1e-6
+"""A component whose share of the fitted WV is below this at every scale is at its boundary
+(amplitude zero): the data do not support it."""
+
+
+def whitening(cov: Float[Array, "J J"], weighting: str) -> Float[Array, "J J"]:
+    """``W`` with ``W^T W = Omega``: ``diag(V)^-1/2`` or ``L^-1`` for ``V = L L^T``."""
+    if weighting == "diag":
+        return jnp.diag(1.0 / jnp.sqrt(jnp.diagonal(cov)))
+    chol = jnp.linalg.cholesky(cov)
+    op = lx.MatrixLinearOperator(chol, lx.lower_triangular_tag)
+    solve = lambda e: lx.linear_solve(op, e, lx.Triangular(), throw=False).value  # noqa: E731
+    return jax.vmap(solve, out_axes=1)(jnp.eye(cov.shape[0]))
+
+
+def _residual(u, args):
+    layout, nu_hat, whiten, tau, mask, lower = args
+    u = jnp.maximum(u, lower)
+    nu = jnp.sum(mask[:, None] * layout.component_wv(u, tau), axis=0)
+    return whiten @ (nu_hat - nu)
+
+
+def _level_tables(k: int):
+    masks = subsets(k)
+    index = {m: i for i, m in enumerate(masks)}
+    levels = [[i for i, m in enumerate(masks) if sum(m) == size] for size in range(1, k + 1)]
+    width = max(len(lv) for lv in levels)
+    lv_idx, lv_sub = [], []
+    for lv in levels:
+        lv = lv + [lv[-1]] * (width - len(lv))
+        lv_idx.append(lv)
+        rows = []
+        for i in lv:
+            m = masks[i]
+            subs = [index.get(tuple(b and j != c for j, b in enumerate(m)), -1) if m[c] else -1 for c in range(k)]
+            rows.append(subs)
+        lv_sub.append(rows)
+    return jnp.asarray(masks), jnp.asarray(lv_idx), jnp.asarray(lv_sub)
+
+
+class _Core(eqx.Module):
+    """Fitted unconstrained parameters of every sub-model and the diagnostics of the full one."""
+
+    u: Float[Array, "M p"]
+    objective: Float[Array, " M"]
+    converged: Bool[Array, " M"]
+    num_steps: Int[Array, " M"]
+
+
+@partial(jax.jit, static_argnames=("layout", "weighting", "n_starts", "max_steps", "rtol"))
+def _fit_core(nu_hat, cov, tau, layout: Layout, weighting: str, n_starts: int, max_steps: int, rtol: float):
+    whiten = whitening(cov, weighting)
+    k = layout.n_components
+    masks, lv_idx, lv_sub = _level_tables(k)
+    owner = jnp.asarray([c for c, (a, b) in enumerate(layout.slices) for _ in range(a, b)])
+    grid_u, _, template = grid_starts(layout, nu_hat, whiten, tau, n_starts)
+    solver = optx.LevenbergMarquardt(rtol=rtol, atol=rtol)
+    # Amplitudes may not fall below 1e-6 of the start's floor (a share of ~1e-16 of the WV): a
+    # component the data do not support then stops there, with a zero gradient, instead of
+    # walking towards zero one LM step at a time and holding up the whole vmapped batch.
+    amp = jnp.asarray(layout.amplitude)
+    lower = jnp.full(layout.n_params, -jnp.inf).at[amp].set(template[-1, amp] - jnp.log(1e6))
+
+    def objective(u, mask):
+        r = _residual(u, (layout, nu_hat, whiten, tau, mask, lower))
+        return jnp.where(jnp.all(jnp.isfinite(r)), r @ r, jnp.inf)
+
+    def solve(u0, mask):
+        sol = optx.least_squares(
+            _residual, solver, u0, args=(layout, nu_hat, whiten, tau, mask, lower), max_steps=max_steps, throw=False
+        )
+        u = layout.clamp(jnp.maximum(sol.value, lower))
+        return u, objective(u, mask), sol.result == optx.RESULTS.successful, sol.stats["num_steps"]
+
+    def level(carry, xs):
+        u_fin, obj_fin, conv_fin, steps_fin = carry
+        idx, subs = xs
+        own = grid_u[idx]  # [W, S, p]
+        has_sub = subs >= 0
+        sub = jnp.maximum(subs, 0)
+        keep = masks[sub][..., owner]  # [W, K, p]: parameter belongs to the sub-model
+        emb = jnp.where(keep, u_fin[sub], template[idx][:, None, :])
+        emb = jnp.where(has_sub[..., None], emb, own[:, :1, :])
+        starts = jnp.concatenate([own, emb], axis=1)
+        mask = masks[idx].astype(nu_hat.dtype)
+        run = jax.vmap(jax.vmap(solve, in_axes=(0, None)), in_axes=(0, 0))
+        u, obj, conv, steps = run(starts, mask)
+        obj = jnp.where(jnp.isnan(obj), jnp.inf, obj)
+        best = jnp.argmin(obj, axis=1)
+        pick = lambda a: jnp.take_along_axis(a, best.reshape((-1,) + (1,) * (a.ndim - 1)), axis=1)[:, 0]  # noqa: E731
+        carry = (
+            u_fin.at[idx].set(pick(u)),
+            obj_fin.at[idx].set(pick(obj)),
+            conv_fin.at[idx].set(pick(conv)),
+            steps_fin.at[idx].set(pick(steps)),
+        )
+        return carry, None
+
+    n_masks = masks.shape[0]
+    init = (
+        jnp.zeros((n_masks, layout.n_params)),
+        jnp.full(n_masks, jnp.inf),
+        jnp.zeros(n_masks, bool),
+        jnp.zeros(n_masks, jnp.int32),
+    )
+    (u, obj, conv, steps), _ = jax.lax.scan(level, init, (lv_idx, lv_sub))
+    u = jax.vmap(layout.sort_gm)(u)
+    return _Core(u, obj, conv, steps), whiten
+
+
+class GMWMFit(eqx.Module):
+    """A fitted GMWM model.
+
+    Attributes:
+        model: the fitted :class:`NoiseModel` (discrete parameters, GM terms by increasing
+            correlation time; DR reports ``|mu|``, the WV identifying only mu^2).
+        wv: the empirical wavelet variance that was fitted.
+        freq: the sampling frequency (Hz) of the KF table.
+        objective: ``(nu_hat - nu)^T Omega (nu_hat - nu)`` at the optimum.
+        dof: ``J - p``.
+        p_value: goodness of fit, ``P[Q > objective]`` under the model (see :mod:`estimator.gof`).
+        converged: Levenberg-Marquardt met its tolerance on the best start.
+        num_steps: its number of steps.
+        at_boundary: per component, whether it was driven to its boundary (a share of the fitted
+            WV below ``BOUNDARY_SHARE`` at every scale, or a GM correlation time at its clamp).
+        theoretical_wv, component_wv: the fitted WV and each component's, at ``wv.scales``.
+        submodel_objective: the objective of every sub-model (masks in ``submodel_masks``).
+    """
+
+    model: NoiseModel
+    wv: WaveletVariance
+    freq: Float[Array, ""]
+    objective: Float[Array, ""]
+    p_value: Float[Array, ""]
+    effective_dof: Float[Array, ""]
+    converged: Bool[Array, ""]
+    num_steps: Int[Array, ""]
+    at_boundary: Bool[Array, " K"]
+    theoretical_wv: Float[Array, " J"]
+    component_wv: Float[Array, "K J"]
+    submodel_objective: Float[Array, " M"]
+    u: Float[Array, " p"]
+    submodel_u: Float[Array, "M p"]
+    dof: int = eqx.field(static=True)
+    weighting: str = eqx.field(static=True)
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        return self.model.kinds
+
+    @property
+    def submodel_masks(self) -> list[tuple[bool, ...]]:
+        return subsets(len(self.kinds))
+
+    def kf(self) -> list[dict[str, Array]]:
+        """The Kalman-filter table: one mapping per component (``sqrt_q``, ``tau``, ``omega``, ``Q``)."""
+        return self.model.to_continuous(self.freq)
+
+    def to_dict(self) -> dict:
+        """The JSON object of ``gmwm fit --json`` (a single, unbatched fit)."""
+        comps = []
+        for comp, kf, edge in zip(self.model.components, self.kf(), self.at_boundary, strict=True):
+            comps.append(
+                {
+                    "kind": comp.kind,
+                    "estimated": {k: float(v) for k, v in comp.params.items()},
+                    "kf": {k: float(v) for k, v in kf.items()},
+                    "units": dict(comp.kf_units),
+                    "at_boundary": bool(edge),
+                }
+            )
+        return {
+            "model": "+".join(self.kinds),
+            "freq": float(self.freq),
+            "n": self.wv.n,
+            "levels": self.wv.levels,
+            "robust": self.wv.robust,
+            "weighting": self.weighting,
+            "objective": float(self.objective),
+            "dof": self.dof,
+            "p_value": float(self.p_value),
+            "converged": bool(self.converged),
+            "num_steps": int(self.num_steps),
+            "components": comps,
+        }
+
+
+def _finish(core: _Core, whiten, wv: WaveletVariance, layout: Layout, freq, weighting: str) -> GMWMFit:
+    u = core.u[-1]
+    tau = wv.scales
+    comp_wv = layout.component_wv(u, tau)
+    total = jnp.sum(comp_wv, axis=0)
+    share = jnp.max(comp_wv / total[None, :], axis=1)
+    edge = share < BOUNDARY_SHARE
+    if layout.gm:
+        lb = u[jnp.asarray(layout.gm_log_beta_dt)]
+        gm_edge = (lb <= LOG_BETA_DT_RANGE[0] + 1e-9) | (lb >= LOG_BETA_DT_RANGE[1] - 1e-9)
+        edge = edge.at[jnp.asarray(layout.gm)].set(edge[jnp.asarray(layout.gm)] | gm_edge)
+    jac = jax.jacfwd(lambda v: jnp.sum(layout.component_wv(v, tau), axis=0))(u)
+    p_value, h = gof_p_value(core.objective[-1], jac, whiten, wv.cov)
+    return GMWMFit(
+        model=NoiseModel(layout.components(u)),
+        wv=wv,
+        freq=freq,
+        objective=core.objective[-1],
+        p_value=p_value,
+        effective_dof=h,
+        converged=core.converged[-1],
+        num_steps=core.num_steps[-1],
+        at_boundary=edge,
+        theoretical_wv=total,
+        component_wv=comp_wv,
+        submodel_objective=core.objective,
+        u=u,
+        submodel_u=core.u,
+        dof=tau.shape[-1] - layout.n_params,
+        weighting=weighting,
+    )
+
+
+def _check_freq(freq) -> float:
+    f = float(freq)
+    if not (f > 0.0 and f < float("inf")):
+        raise ValueError(f"sampling frequency freq must be finite and > 0 Hz, got {freq!r}")
+    return f
+
+
+def _check_levels(n: int, levels: int | None) -> int:
+    if n < 4:
+        raise ValueError(f"the series has N = {n} samples; at least 4 are needed for one Haar level")
+    if levels is None:
+        return default_levels(n)
+    if not isinstance(levels, int) or not 1 <= levels <= max_levels(n):
+        raise ValueError(f"levels = {levels!r} is not available for N = {n} samples: expected 1..{max_levels(n)}")
+    return levels
+
+
+def _check_args(model, weighting, levels: int, n_starts: int) -> Layout:
+    layout = layout_of(model)
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+    if layout.n_params > levels:
+        raise ValueError(
+            f"model {'+'.join(layout.kinds)} has {layout.n_params} parameters but the wavelet variance has only "
+            f"{levels} scales: a GMWM fit needs at least as many scales as parameters (use a longer recording, "
+            "more levels or a smaller model)"
+        )
+    if not isinstance(n_starts, int) or n_starts < 1:
+        raise ValueError(f"n_starts must be a positive integer, got {n_starts!r}")
+    return layout
+
+
+@eqx.filter_jit
+def _fit_wv(wv: WaveletVariance, layout: Layout, freq, weighting, n_starts, max_steps, rtol) -> GMWMFit:
+    core, whiten = _fit_core(wv.nu2, wv.cov, wv.scales, layout, weighting, n_starts, max_steps, rtol)
+    return _finish(core, whiten, wv, layout, freq, weighting)
+
+
+def _fit_series(x, layout, freq, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol) -> GMWMFit:
+    wv = _assemble(x, levels, robust, c, delivered, True, jnp.float64)
+    return _fit_wv(wv, layout, freq, weighting, n_starts, max_steps, rtol)
+
+
+_fit_one = eqx.filter_jit(_fit_series)
+_fit_batch = eqx.filter_jit(jax.vmap(_fit_series, in_axes=(0,) + (None,) * 10))
+
+
+def fit(
+    x_or_wv: ArrayLike | WaveletVariance,
+    model: str,
+    freq: float,
+    *,
+    robust: bool = False,
+    eff: float = 0.6,
+    weighting: str = "diag",
+    levels: int | None = None,
+    n_starts: int = 4,
+    max_steps: int = 256,
+    rtol: float = 1e-10,
+) -> GMWMFit:
+    """Fit ``model`` (e.g. ``"WN+GM+RW"``) to a series sampled at ``freq`` Hz, or to its
+    :class:`WaveletVariance` (computed with ``cov=True``).
+
+    Args:
+        robust, eff, levels: how the wavelet variance is computed (see ``wavelet_variance``).
+        weighting: ``"diag"`` (Omega = diag(V)^-1) or ``"full"`` (Omega = V^-1).
+        n_starts: grid starts per sub-model refined by Levenberg-Marquardt (plus the sub-model fits).
+        max_steps, rtol: Levenberg-Marquardt's step limit and tolerance (relative and absolute).
+    """
+    f = jnp.asarray(_check_freq(freq), dtype=jnp.float64)
+    if isinstance(x_or_wv, WaveletVariance):
+        wv = x_or_wv
+        if wv.cov is None:
+            raise ValueError("the wavelet variance has no covariance: compute it with wavelet_variance(x, cov=True)")
+        layout = _check_args(model, weighting, wv.levels, n_starts)
+        return _fit_wv(wv, layout, f, weighting, n_starts, max_steps, rtol)
+    x = _check_series(x_or_wv)
+    levels = _check_levels(x.shape[0], levels)
+    layout = _check_args(model, weighting, levels, n_starts)
+    c, delivered = robust_constants(robust, eff, None)
+    return _fit_one(x, layout, f, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol)
+
+
+def fit_many(
+    xs: ArrayLike,
+    model: str,
+    freq: float,
+    *,
+    robust: bool = False,
+    eff: float = 0.6,
+    weighting: str = "diag",
+    levels: int | None = None,
+    n_starts: int = 4,
+    max_steps: int = 256,
+    rtol: float = 1e-10,
+) -> GMWMFit:
+    """:func:`fit` for a batch of series of one length, shape (B, N), as one compiled, vmapped
+    computation; every field of the result has a leading batch dimension."""
+    f = jnp.asarray(_check_freq(freq), dtype=jnp.float64)
+    xs = jnp.asarray(xs)
+    if xs.ndim != 2:
+        raise ValueError(f"fit_many expects a (batch, N) array of series, got shape {tuple(xs.shape)}")
+    if not bool(jnp.all(jnp.isfinite(xs))):
+        raise ValueError("the batch of series has non-finite values")
+    levels = _check_levels(xs.shape[1], levels)
+    layout = _check_args(model, weighting, levels, n_starts)
+    c, delivered = robust_constants(robust, eff, None)
+    return _fit_batch(xs.astype(jnp.float64), layout, f, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol)
