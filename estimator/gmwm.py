@@ -49,6 +49,9 @@ from .wavelet_variance import (
 jax.config.update("jax_enable_x64", True)
 
 WEIGHTINGS = ("diag", "full")
+STATIONARY_TOL = 1e-8
+"""A fit counts as converged when a Gauss-Newton step would lower its objective by less than this
+(relative to 1 + objective), or when Levenberg-Marquardt met its own tolerance."""
 BOUNDARY_SHARE = 1e-6
 """A component whose share of the fitted WV is below this at every scale is at its boundary
 (amplitude zero): the data do not support it."""
@@ -99,7 +102,12 @@ class _Core(eqx.Module):
 
 
 @partial(jax.jit, static_argnames=("layout", "weighting", "n_starts", "max_steps", "rtol"))
-def _fit_core(nu_hat, cov, tau, layout: Layout, weighting: str, n_starts: int, max_steps: int, rtol: float):
+def _fit_core(
+    nu_hat, cov, tau, layout: Layout, weighting: str, n_starts: int, max_steps: int, rtol: float
+):
+    # A floor of (1e-7 nu_hat)^2 on the variances keeps the weights finite for a noiseless
+    # series (a pure drift has an exact WV and a zero covariance); it is far below any real noise.
+    cov = cov + jnp.diag(jnp.square(1e-7 * nu_hat))
     whiten = whitening(cov, weighting)
     k = layout.n_components
     masks, lv_idx, lv_sub = _level_tables(k)
@@ -123,6 +131,19 @@ def _fit_core(nu_hat, cov, tau, layout: Layout, weighting: str, n_starts: int, m
         u = layout.clamp(jnp.maximum(sol.value, lower))
         return u, objective(u, mask), sol.result == optx.RESULTS.successful, sol.stats["num_steps"]
 
+    def stationary(u, mask):
+        # First-order optimality, affine-invariant: a full Gauss-Newton step (the projection of
+        # r on the columns of dr/du) would lower the objective by at most STATIONARY_TOL of it.
+        # Optimistix's LM only stops on an accepted small step; at an exact optimum every step is
+        # rounding noise and is rejected, so its own status under-reports convergence.
+        args = (layout, nu_hat, whiten, tau, mask, lower)
+        r = _residual(u, args)
+        jac = jax.jacfwd(_residual)(u, args)
+        left, sv, _ = jnp.linalg.svd(jac, full_matrices=False)
+        keep = sv > sv[0] * 1e-12
+        decrement = jnp.sum(jnp.where(keep, left.T @ r, 0.0) ** 2)
+        return decrement <= STATIONARY_TOL * (1.0 + r @ r)
+
     def level(carry, xs):
         u_fin, obj_fin, conv_fin, steps_fin = carry
         idx, subs = xs
@@ -137,12 +158,14 @@ def _fit_core(nu_hat, cov, tau, layout: Layout, weighting: str, n_starts: int, m
         run = jax.vmap(jax.vmap(solve, in_axes=(0, None)), in_axes=(0, 0))
         u, obj, conv, steps = run(starts, mask)
         obj = jnp.where(jnp.isnan(obj), jnp.inf, obj)
-        best = jnp.argmin(obj, axis=1)
+        # among the starts that reach the best objective (to 1e-10), prefer one LM declared converged
+        tie = obj <= jnp.min(obj, axis=1, keepdims=True) * (1.0 + 1e-10)
+        best = jnp.argmin(jnp.where(tie, jnp.where(conv, 0, 1), 2), axis=1)
         pick = lambda a: jnp.take_along_axis(a, best.reshape((-1,) + (1,) * (a.ndim - 1)), axis=1)[:, 0]  # noqa: E731
         carry = (
             u_fin.at[idx].set(pick(u)),
             obj_fin.at[idx].set(pick(obj)),
-            conv_fin.at[idx].set(pick(conv)),
+            conv_fin.at[idx].set(pick(conv) | jax.vmap(stationary)(pick(u), mask)),
             steps_fin.at[idx].set(pick(steps)),
         )
         return carry, None
@@ -156,7 +179,7 @@ def _fit_core(nu_hat, cov, tau, layout: Layout, weighting: str, n_starts: int, m
     )
     (u, obj, conv, steps), _ = jax.lax.scan(level, init, (lv_idx, lv_sub))
     u = jax.vmap(layout.sort_gm)(u)
-    return _Core(u, obj, conv, steps), whiten
+    return _Core(u, obj, conv, steps), whiten, cov
 
 
 class GMWMFit(eqx.Module):
@@ -236,7 +259,7 @@ class GMWMFit(eqx.Module):
         }
 
 
-def _finish(core: _Core, whiten, wv: WaveletVariance, layout: Layout, freq, weighting: str) -> GMWMFit:
+def _finish(core: _Core, whiten, cov, wv: WaveletVariance, layout: Layout, freq, weighting: str) -> GMWMFit:
     u = core.u[-1]
     tau = wv.scales
     comp_wv = layout.component_wv(u, tau)
@@ -248,7 +271,7 @@ def _finish(core: _Core, whiten, wv: WaveletVariance, layout: Layout, freq, weig
         gm_edge = (lb <= LOG_BETA_DT_RANGE[0] + 1e-9) | (lb >= LOG_BETA_DT_RANGE[1] - 1e-9)
         edge = edge.at[jnp.asarray(layout.gm)].set(edge[jnp.asarray(layout.gm)] | gm_edge)
     jac = jax.jacfwd(lambda v: jnp.sum(layout.component_wv(v, tau), axis=0))(u)
-    p_value, h = gof_p_value(core.objective[-1], jac, whiten, wv.cov)
+    p_value, h = gof_p_value(core.objective[-1], jac, whiten, cov)
     return GMWMFit(
         model=NoiseModel(layout.components(u)),
         wv=wv,
@@ -303,8 +326,8 @@ def _check_args(model, weighting, levels: int, n_starts: int) -> Layout:
 
 @eqx.filter_jit
 def _fit_wv(wv: WaveletVariance, layout: Layout, freq, weighting, n_starts, max_steps, rtol) -> GMWMFit:
-    core, whiten = _fit_core(wv.nu2, wv.cov, wv.scales, layout, weighting, n_starts, max_steps, rtol)
-    return _finish(core, whiten, wv, layout, freq, weighting)
+    core, whiten, cov = _fit_core(wv.nu2, wv.cov, wv.scales, layout, weighting, n_starts, max_steps, rtol)
+    return _finish(core, whiten, cov, wv, layout, freq, weighting)
 
 
 def _fit_series(x, layout, freq, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol) -> GMWMFit:
@@ -326,8 +349,8 @@ def fit(
     weighting: str = "diag",
     levels: int | None = None,
     n_starts: int = 4,
-    max_steps: int = 256,
-    rtol: float = 1e-10,
+    max_steps: int = 64,
+    rtol: float = 1e-8,
 ) -> GMWMFit:
     """Fit ``model`` (e.g. ``"WN+GM+RW"``) to a series sampled at ``freq`` Hz, or to its
     :class:`WaveletVariance` (computed with ``cov=True``).
@@ -362,8 +385,8 @@ def fit_many(
     weighting: str = "diag",
     levels: int | None = None,
     n_starts: int = 4,
-    max_steps: int = 256,
-    rtol: float = 1e-10,
+    max_steps: int = 64,
+    rtol: float = 1e-8,
 ) -> GMWMFit:
     """:func:`fit` for a batch of series of one length, shape (B, N), as one compiled, vmapped
     computation; every field of the result has a leading batch dimension."""
