@@ -252,7 +252,7 @@ class GMWMFit(eqx.Module):
             "weighting": self.weighting,
             "objective": float(self.objective),
             "dof": self.dof,
-            "p_value": float(self.p_value),
+            "p_value": float(self.p_value) if bool(jnp.isfinite(self.p_value)) else None,
             "converged": bool(self.converged),
             "num_steps": int(self.num_steps),
             "components": comps,

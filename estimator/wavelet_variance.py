@@ -150,15 +150,31 @@ def _smooth_length(n: int) -> int:
     return best
 
 
+def _split_cosine_bell(n: int, fraction: float) -> Array:
+    """1 in the middle, a half cosine rising from 0 over ``fraction`` of the samples at each end."""
+    t = jnp.arange(n, dtype=jnp.float64)
+    edge = max(int(fraction * n), 1)
+    ramp = 0.5 * (1.0 - jnp.cos(jnp.pi * (jnp.minimum(t, n - 1 - t) + 0.5) / edge))
+    return jnp.where(jnp.minimum(t, n - 1 - t) < edge, ramp, 1.0)
+
+
 @partial(jax.jit, static_argnames=("levels", "chunk"))
 def _gaussian_cov_core(x: Array, levels: int, chunk: int = 2**15) -> Array:
     """``C_ik = int G_i(f) G_k(f) df`` with ``G_j = |H_j(f)|^2 S_x(f)`` from the periodogram of the
-    first difference (so that red spectra do not leak), E[I^2] = 2 S^2 corrected."""
+    first difference (so that red spectra do not leak), E[I^2] = 2 S^2 corrected.
+
+    The difference is tapered (a split cosine bell over 10% at each end): untapered, the end
+    term x_N - x_1 puts a flat floor of about 2 var(x) / N into the periodogram of the difference,
+    which the division by 4 sin^2(pi f) turns into a spurious red spectrum, and for a series
+    dominated by white noise the variance of the largest scales came out 100x too large.
+    """
     d = jnp.diff(x.astype(jnp.float64))
     d = d - jnp.mean(d)
     p = d.shape[0]
+    taper = _split_cosine_bell(p, 0.1)
+    d = d * taper
     n_fft = _smooth_length(p)  # zero padding to a 2-3-5-smooth length: a prime factor makes the FFT 5x slower
-    spec = jnp.abs(jnp.fft.rfft(d, n=n_fft)) ** 2 / p  # I_d(f_k), f_k = k / n_fft
+    spec = jnp.abs(jnp.fft.rfft(d, n=n_fft)) ** 2 / jnp.sum(taper * taper)  # I_d(f_k), f_k = k / n_fft
     k_max = (n_fft - 1) // 2  # strictly inside (0, 1/2): chi-square(2) ordinates only
     n_chunks = -(-k_max // chunk)
     k = jnp.arange(1, n_chunks * chunk + 1)

@@ -25,9 +25,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=0)
     run.set_defaults(func=_cmd_run)
 
-    from faces import wv_cmd
+    from faces import fit_cmd, wv_cmd
 
     wv_cmd.add_parser(sub)
+    fit_cmd.add_parser(sub)
     return parser
 
 
