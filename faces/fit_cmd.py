@@ -49,9 +49,10 @@ def summary(result, unit: str) -> str:
             note = ""
         for name, value in c["kf"].items():
             kf_rows.append([c["kind"], name, f"{value:.6e}", c["units"][name].replace("◇", unit)])
+    pv = "n/a" if d["p_value"] is None else format(d["p_value"], ".4g")
     gof = (
         f"objective {d['objective']:.4f} on {d['dof']} degrees of freedom (J = {d['levels']}, "
-        f"{d['weighting']} weighting), goodness-of-fit p-value {d['p_value'] if d['p_value'] is None else format(d['p_value'], '.4g')}; "
+        f"{d['weighting']} weighting), goodness-of-fit p-value {pv}; "
         f"{'converged' if d['converged'] else 'NOT converged'} in {d['num_steps']} steps"
     )
     return "\n".join(

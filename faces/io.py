@@ -11,6 +11,8 @@ import os
 import tempfile
 from pathlib import Path
 
+from validation.files import write_atomic  # noqa: F401  (re-exported for the faces)
+
 SEPARATORS = {"comma": ",", "semicolon": ";", "tab": "\t", "whitespace": None}
 
 
@@ -80,21 +82,6 @@ def _column_index(column, names, path, ncols=None) -> int:
     if column not in names:
         raise ValueError(f"{path}: no column {column!r}; the columns are {names}")
     return names.index(column)
-
-
-def write_atomic(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename, so
-    that a reader never sees a half-written file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def save_figure_atomic(fig, path: str | Path) -> None:

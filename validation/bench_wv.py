@@ -85,7 +85,7 @@ def main(argv=None) -> str:
     text = "\n".join(lines + [""] + acc_lines) + "\n"
     print(text)
     if args.out:
-        from faces.io import write_atomic
+        from validation.files import write_atomic
 
         write_atomic(args.out, text)
     return text

@@ -20,12 +20,12 @@ RECOVERY = {
     "QN": ("QN", [{"Q": 1e-3}], 100.0, 2**14, 16),
     "DR": ("DR", [{"omega": 2e-3}], 100.0, 2**12, 2),
     "WN+RW": ("WN+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 1e-3}], 100.0, 2**15, 16),
-    "WN+GM+RW": ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-3, "tau": 2.0}, {"sqrt_q": 1e-3}], 400.0, 2**16, 16),
+    "WN+GM+RW": ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 1e-2, "tau": 0.5}, {"sqrt_q": 3e-4}], 400.0, 2**17, 16),
     "QN+WN+RW": ("QN+WN+RW", [{"Q": 3.65e-3}, {"sqrt_q": 1e-4}, {"sqrt_q": 1.7e-4}], 1000.0, 2**16, 16),
     "WN+DR": ("WN+DR", [{"sqrt_q": 1e-3}, {"omega": 4.5e-5}], 50.0, 2**15, 16),
     "WN+GM+GM+RW": (
         "WN+GM+GM+RW",
-        [{"sqrt_q": 1e-4}, {"sqrt_q": 1.4e-2, "tau": 0.05}, {"sqrt_q": 7.7e-4, "tau": 5.0}, {"sqrt_q": 3.5e-4}],
+        [{"sqrt_q": 1e-4}, {"sqrt_q": 5e-2, "tau": 0.02}, {"sqrt_q": 3e-3, "tau": 2.0}, {"sqrt_q": 4e-4}],
         1000.0,
         2**18,
         8,
@@ -99,7 +99,7 @@ def test_gm_terms_are_ordered_by_correlation_time():
     res = fit(xs[0], "GM+RW+WN+GM", freq)
     taus = [float(k["tau"]) for k, kind in zip(res.kf(), res.kinds, strict=True) if kind == "GM"]
     assert taus == sorted(taus)
-    assert 0.02 < taus[0] < 0.12 and 2.0 < taus[1] < 12.0
+    assert 0.01 < taus[0] < 0.04 and 1.0 < taus[1] < 4.0
 
 
 def _kkt_violation(a, b, z):
