@@ -150,6 +150,11 @@ def _smooth_length(n: int) -> int:
     return best
 
 
+def _tapered_periodogram(y: Array, n_fft: int) -> Array:
+    w = _split_cosine_bell(y.shape[0], 0.1)
+    return jnp.abs(jnp.fft.rfft(y * w, n=n_fft)) ** 2 / jnp.sum(w * w)
+
+
 def _split_cosine_bell(n: int, fraction: float) -> Array:
     """1 in the middle, a half cosine rising from 0 over ``fraction`` of the samples at each end."""
     t = jnp.arange(n, dtype=jnp.float64)
@@ -163,18 +168,22 @@ def _gaussian_cov_core(x: Array, levels: int, chunk: int = 2**15) -> Array:
     """``C_ik = int G_i(f) G_k(f) df`` with ``G_j = |H_j(f)|^2 S_x(f)`` from the periodogram of the
     first difference (so that red spectra do not leak), E[I^2] = 2 S^2 corrected.
 
-    The difference is tapered (a split cosine bell over 10% at each end): untapered, the end
-    term x_N - x_1 puts a flat floor of about 2 var(x) / N into the periodogram of the difference,
-    which the division by 4 sin^2(pi f) turns into a spurious red spectrum, and for a series
-    dominated by white noise the variance of the largest scales came out 100x too large.
+    Both periodograms are tapered (a split cosine bell over 10% at each end), and the smaller of
+    the two spectrum estimates is used at each frequency: with the difference alone, the end term
+    x_N - x_1 and the leakage of a white spectrum put a floor into the periodogram of the
+    difference that the division by 4 sin^2(pi f) turns into a spurious red spectrum; for a
+    series dominated by white noise the variance of the largest scales came out 100x too large.
     """
-    d = jnp.diff(x.astype(jnp.float64))
-    d = d - jnp.mean(d)
-    p = d.shape[0]
-    taper = _split_cosine_bell(p, 0.1)
-    d = d * taper
-    n_fft = _smooth_length(p)  # zero padding to a 2-3-5-smooth length: a prime factor makes the FFT 5x slower
-    spec = jnp.abs(jnp.fft.rfft(d, n=n_fft)) ** 2 / jnp.sum(taper * taper)  # I_d(f_k), f_k = k / n_fft
+    x = x.astype(jnp.float64)
+    n_fft = _smooth_length(x.shape[0])  # a 2-3-5-smooth length: a large prime factor makes the FFT 5x slower
+    d = jnp.diff(x)
+    spec_d = _tapered_periodogram(d - jnp.mean(d), n_fft)
+    spec_x = _tapered_periodogram(x - jnp.mean(x), n_fft)
+    # Leakage only adds power: from low to high frequencies for a red spectrum (the periodogram of
+    # x fails), from high to low for a blue one (that of the difference fails, amplified by
+    # 1 / 4 sin^2(pi f)). Where both are sound they agree, so the smaller one is kept.
+    f_all = jnp.arange(spec_d.shape[0]) / n_fft
+    spec = jnp.minimum(spec_d, 4.0 * jnp.square(jnp.sin(jnp.pi * f_all)) * spec_x)  # as I_d(f_k), f_k = k / n_fft
     k_max = (n_fft - 1) // 2  # strictly inside (0, 1/2): chi-square(2) ordinates only
     n_chunks = -(-k_max // chunk)
     k = jnp.arange(1, n_chunks * chunk + 1)

@@ -28,9 +28,12 @@ def run_default(n: int, seed: int) -> int:
     import jax.numpy as jnp
 
     from estimator import wavelet_variance
+    from estimator.gmwm import fit
+    from faces.fit_cmd import enable_compile_cache
     from sim import default_imu as imu
     from sim.imu_models import NoiseModel
 
+    enable_compile_cache()
     freq = imu.DEFAULT_FREQ
     channels = [
         ("gyro", imu.GYRO_MODEL, imu.GYRO_KF, imu.GYRO_UNIT),
@@ -54,4 +57,14 @@ def run_default(n: int, seed: int) -> int:
         print(table(["tau", "tau [s]", "theoretical nu2", "empirical nu2", "95% CI", "in CI"], rows))
         inside = float(jnp.mean((wv.ci_low <= theory) & (theory <= wv.ci_high)))
         print(f"theoretical WV inside the empirical 95% CI at {inside:.0%} of {wv.scales.size} scales")
+        res = fit(x, spec, freq)
+        print(f"\nGMWM fit of {spec}: objective {float(res.objective):.3f} on {res.dof} dof, "
+              f"p-value {float(res.p_value):.3g}, {'converged' if bool(res.converged) else 'NOT converged'}")
+        rows = []
+        for comp, true_kf, est_kf in zip(res.model.components, model.to_continuous(freq), res.kf(), strict=True):
+            for name, value in true_kf.items():
+                est = float(est_kf[name])
+                rows.append([comp.kind, name, f"{float(value):.5g}", f"{est:.5g}", f"{est / float(value) - 1:+.1%}",
+                             comp.kf_units[name].replace("◇", unit)])
+        print(table(["term", "KF", "true", "estimated", "error", "unit"], rows))
     return 0

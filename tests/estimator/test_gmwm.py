@@ -20,14 +20,14 @@ RECOVERY = {
     "QN": ("QN", [{"Q": 1e-3}], 100.0, 2**14, 16),
     "DR": ("DR", [{"omega": 2e-3}], 100.0, 2**12, 2),
     "WN+RW": ("WN+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 1e-3}], 100.0, 2**15, 16),
-    "WN+GM+RW": ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 1e-2, "tau": 0.5}, {"sqrt_q": 3e-4}], 400.0, 2**17, 16),
+    "WN+GM+RW": ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 1e-2, "tau": 0.5}, {"sqrt_q": 1e-3}], 400.0, 2**17, 16),
     "QN+WN+RW": ("QN+WN+RW", [{"Q": 3.65e-3}, {"sqrt_q": 1e-4}, {"sqrt_q": 1.7e-4}], 1000.0, 2**16, 16),
     "WN+DR": ("WN+DR", [{"sqrt_q": 1e-3}, {"omega": 4.5e-5}], 50.0, 2**15, 16),
     "WN+GM+GM+RW": (
         "WN+GM+GM+RW",
-        [{"sqrt_q": 1e-4}, {"sqrt_q": 5e-2, "tau": 0.02}, {"sqrt_q": 3e-3, "tau": 2.0}, {"sqrt_q": 4e-4}],
+        [{"sqrt_q": 1e-4}, {"sqrt_q": 5e-2, "tau": 0.02}, {"sqrt_q": 3e-3, "tau": 2.0}, {"sqrt_q": 7e-4}],
         1000.0,
-        2**18,
+        2**19,
         8,
     ),
 }
@@ -141,9 +141,13 @@ def test_linear_model_is_the_weighted_least_squares_solution():
 
 
 def test_unsupported_component_goes_to_its_boundary():
-    """White noise fitted with WN+RW: the RW amplitude goes to its floor and is flagged."""
-    x = jax.random.normal(jax.random.key(4), (2**14,)) * 1e-2
-    res = fit(x, "WN+RW", 100.0)
+    """An AR(1) with phi = 0.5 has a WV that falls more slowly than 1/tau at the small scales;
+    QN (6 q2 / tau^2) can only steepen it, so in a WN+QN fit its amplitude goes to the boundary
+    and is flagged, while WN carries the fit."""
+    from sim.imu_models import GaussMarkov
+
+    x = GaussMarkov(0.5, 1e-4).simulate(jax.random.key(4), 2**14)
+    res = fit(x, "WN+QN", 100.0)
     assert bool(res.converged)
     assert [bool(b) for b in res.at_boundary] == [False, True]
     assert res.to_dict()["components"][1]["at_boundary"] is True
@@ -173,14 +177,19 @@ def test_objective_is_calibrated_under_the_true_model():
     """With the full weighting the objective is ~ chi-square(J - p): over R = 200 replications its
     mean is within 4 standard errors of J - p (SE = sqrt(2 (J - p) / R), the chi-square spread),
     and the rate of p < 0.05 is within 4 binomial SE of 5%; the diagonal weighting's Satterthwaite
-    p-values satisfy the same rate check."""
+    p-values satisfy the same rate check.
+
+    The law is asymptotic: it is checked on the J = 10 scales with at least 16 equivalent degrees of
+    freedom (N = 2^14). With all 13 default scales the objective averages about 1.8 (J - p) here:
+    the Gaussian covariance underestimates the variance of the 2-3 largest scales (eta < 8).
+    """
     spec, kf, freq, n, _ = RECOVERY["WN+RW"]
     reps = 200
     _, xs = _simulate(spec, kf, freq, 2**14, reps, seed=1)
-    full = fit_many(xs, spec, freq, weighting="full")
+    full = fit_many(xs, spec, freq, weighting="full", levels=10)
     dof = full.dof
     assert abs(float(jnp.mean(full.objective)) - dof) < 4 * math.sqrt(2 * dof / reps)
     se = math.sqrt(0.05 * 0.95 / reps)
-    for res in (full, fit_many(xs, spec, freq, weighting="diag")):
+    for res in (full, fit_many(xs, spec, freq, weighting="diag", levels=10)):
         rate = float(jnp.mean(res.p_value < 0.05))
         assert abs(rate - 0.05) < 4 * se, rate

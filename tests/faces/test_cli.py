@@ -38,3 +38,44 @@ def test_wv_json(tmp_path, capsys):
     assert out["levels"][0]["tau_s"] == pytest.approx(0.02)
     assert main(["wv", str(f), "--freq", "0"]) == 2
     assert "--freq must be > 0 Hz, got 0.0" in capsys.readouterr().err
+
+
+def _series_file(tmp_path, n=4096):
+    import jax
+
+    from sim.imu_models import NoiseModel
+
+    model = NoiseModel.from_continuous("WN+RW", [{"sqrt_q": 1e-2}, {"sqrt_q": 1e-2}], 100.0)
+    x = model.simulate(jax.random.key(0), n)
+    f = tmp_path / "gyro.csv"
+    f.write_text("gyro\n" + "\n".join(f"{float(v):.10e}" for v in x) + "\n")
+    return f
+
+
+def test_fit_json_out_and_plot(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("GMWM_CACHE_DIR", str(tmp_path / "cache"))
+    f = _series_file(tmp_path)
+    out_file, png = tmp_path / "fit.json", tmp_path / "fit.png"
+    code = main(["fit", str(f), "--column", "gyro", "--freq", "100", "--model", "RW+WN", "--json",
+                 "--out", str(out_file), "--plot", str(png)])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)  # exactly one JSON object on stdout
+    assert out == json.loads(out_file.read_text())
+    assert out["model"] == "WN+RW" and out["freq"] == 100.0 and out["n"] == 4096 and out["converged"] is True
+    assert [c["kind"] for c in out["components"]] == ["WN", "RW"]
+    assert set(out["components"][0]["kf"]) == {"sqrt_q"} and set(out["components"][0]["estimated"]) == {"sigma2"}
+    # WN sqrt_q is estimated to a few percent at N = 4096 (sd of sigma2 ~ sqrt(2/N) ~ 2%)
+    assert out["components"][0]["kf"]["sqrt_q"] == pytest.approx(1e-2, rel=0.1)
+    assert png.stat().st_size > 10_000
+
+
+def test_fit_human_summary_and_errors(tmp_path, capsys):
+    f = _series_file(tmp_path)
+    assert main(["fit", str(f), "--freq", "100", "--model", "WN+RW", "--unit", "rad/s"]) == 0
+    text = capsys.readouterr().out
+    assert "Estimated parameters" in text and "Kalman-filter parameters" in text
+    assert "rad/s/√Hz" in text and "goodness-of-fit p-value" in text
+    assert main(["fit", str(f), "--freq", "100", "--model", "WN+FOO"]) == 2
+    assert "unknown model term 'FOO'" in capsys.readouterr().err
+    assert main(["fit", str(f), "--freq", "0", "--model", "WN"]) == 2
+    assert "--freq must be a finite frequency > 0 Hz" in capsys.readouterr().err

@@ -1,0 +1,24 @@
+"""A fit of the real ADIS16405 recording (100 Hz, quantized), skipped where the data are absent."""
+
+from pathlib import Path
+
+import jax.numpy as jnp
+import pytest
+
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "adis16405" / "adis16405_run1.csv.gz"
+pytestmark = pytest.mark.skipif(not DATA.exists(), reason=f"{DATA} is absent")
+
+
+def test_gyro_fit_with_quantization_noise_is_finite_and_converged():
+    from estimator.gmwm import fit
+    from faces.io import read_column
+
+    x = jnp.asarray(read_column(DATA, "gyro_x"))
+    res = fit(x, "WN+QN+GM+RW", 100.0)
+    assert bool(res.converged)
+    for kf in res.kf():
+        for value in kf.values():
+            assert bool(jnp.isfinite(value)) and float(value) > 0
+    # the total fitted WV follows the data: within a factor 2 at every scale
+    ratio = res.theoretical_wv / res.wv.nu2
+    assert float(jnp.max(jnp.abs(jnp.log(ratio)))) < jnp.log(2.0)
