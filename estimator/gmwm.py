@@ -32,7 +32,7 @@ import lineax as lx
 import optimistix as optx
 from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
-from sim.imu_models import NoiseModel
+from sim.imu_models import NoiseModel, check_freq
 
 from .gof import gof_p_value
 from .layout import LOG_BETA_DT_RANGE, Layout, layout_of
@@ -41,8 +41,7 @@ from .wavelet_variance import (
     WaveletVariance,
     _assemble,
     _check_series,
-    default_levels,
-    max_levels,
+    check_levels,
     robust_constants,
 )
 
@@ -292,23 +291,6 @@ def _finish(core: _Core, whiten, cov, wv: WaveletVariance, layout: Layout, freq,
     )
 
 
-def _check_freq(freq) -> float:
-    f = float(freq)
-    if not (f > 0.0 and f < float("inf")):
-        raise ValueError(f"sampling frequency freq must be finite and > 0 Hz, got {freq!r}")
-    return f
-
-
-def _check_levels(n: int, levels: int | None) -> int:
-    if n < 4:
-        raise ValueError(f"the series has N = {n} samples; at least 4 are needed for one Haar level")
-    if levels is None:
-        return default_levels(n)
-    if not isinstance(levels, int) or not 1 <= levels <= max_levels(n):
-        raise ValueError(f"levels = {levels!r} is not available for N = {n} samples: expected 1..{max_levels(n)}")
-    return levels
-
-
 def _check_args(model, weighting, levels: int, n_starts: int) -> Layout:
     layout = layout_of(model)
     if weighting not in WEIGHTINGS:
@@ -339,6 +321,15 @@ _fit_one = eqx.filter_jit(_fit_series)
 _fit_batch = eqx.filter_jit(jax.vmap(_fit_series, in_axes=(0,) + (None,) * 10))
 
 
+def _prepare(model, freq, n, levels, robust, eff, weighting, n_starts):
+    """Boundary checks shared by ``fit`` and ``fit_many``: (freq array, layout, J, c, efficiency)."""
+    check_freq(freq)
+    levels = check_levels(n, levels)
+    layout = _check_args(model, weighting, levels, n_starts)
+    c, delivered = robust_constants(robust, eff, None)
+    return jnp.asarray(freq, dtype=jnp.float64), layout, levels, c, delivered
+
+
 def fit(
     x_or_wv: ArrayLike | WaveletVariance,
     model: str,
@@ -361,17 +352,14 @@ def fit(
         n_starts: grid starts per sub-model refined by Levenberg-Marquardt (plus the sub-model fits).
         max_steps, rtol: Levenberg-Marquardt's step limit and tolerance (relative and absolute).
     """
-    f = jnp.asarray(_check_freq(freq), dtype=jnp.float64)
     if isinstance(x_or_wv, WaveletVariance):
         wv = x_or_wv
         if wv.cov is None:
             raise ValueError("the wavelet variance has no covariance: compute it with wavelet_variance(x, cov=True)")
-        layout = _check_args(model, weighting, wv.levels, n_starts)
+        f, layout, _, _, _ = _prepare(model, freq, wv.n, wv.levels, False, eff, weighting, n_starts)
         return _fit_wv(wv, layout, f, weighting, n_starts, max_steps, rtol)
     x = _check_series(x_or_wv)
-    levels = _check_levels(x.shape[0], levels)
-    layout = _check_args(model, weighting, levels, n_starts)
-    c, delivered = robust_constants(robust, eff, None)
+    f, layout, levels, c, delivered = _prepare(model, freq, x.shape[0], levels, robust, eff, weighting, n_starts)
     return _fit_one(x, layout, f, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol)
 
 
@@ -390,13 +378,10 @@ def fit_many(
 ) -> GMWMFit:
     """:func:`fit` for a batch of series of one length, shape (B, N), as one compiled, vmapped
     computation; every field of the result has a leading batch dimension."""
-    f = jnp.asarray(_check_freq(freq), dtype=jnp.float64)
     xs = jnp.asarray(xs)
     if xs.ndim != 2:
         raise ValueError(f"fit_many expects a (batch, N) array of series, got shape {tuple(xs.shape)}")
     if not bool(jnp.all(jnp.isfinite(xs))):
         raise ValueError("the batch of series has non-finite values")
-    levels = _check_levels(xs.shape[1], levels)
-    layout = _check_args(model, weighting, levels, n_starts)
-    c, delivered = robust_constants(robust, eff, None)
+    f, layout, levels, c, delivered = _prepare(model, freq, xs.shape[1], levels, robust, eff, weighting, n_starts)
     return _fit_batch(xs.astype(jnp.float64), layout, f, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol)

@@ -211,6 +211,20 @@ def _gaussian_cov_core(x: Array, levels: int, chunk: int = 2**15) -> Array:
     return acc / n_fft
 
 
+def check_levels(n: int, levels: int | None) -> int:
+    """The number of levels J for N samples: the default, or ``levels`` checked to be 1..floor(log2 N)."""
+    if n < 4:
+        raise ValueError(f"the series has N = {n} samples; at least 4 are needed for one Haar level")
+    if levels is None:
+        return default_levels(n)
+    if not isinstance(levels, int) or levels < 1 or levels > max_levels(n):
+        raise ValueError(
+            f"levels = {levels!r} is not available for N = {n} samples: expected an integer in "
+            f"1..{max_levels(n)} (level j needs 2^j <= N)"
+        )
+    return levels
+
+
 def _check_series(x) -> Array:
     if isinstance(x, jax.core.Tracer):
         return x
@@ -248,16 +262,7 @@ def wavelet_variance(
         dtype: jnp.float32 runs the pyramid in single precision (sums still in float64).
     """
     x = _check_series(x)
-    n = x.shape[0]
-    if levels is None:
-        levels = default_levels(n)
-    if n < 4:
-        raise ValueError(f"the series has N = {n} samples; at least 4 are needed for one Haar level")
-    if not isinstance(levels, int) or levels < 1 or levels > max_levels(n):
-        raise ValueError(
-            f"levels = {levels!r} is not available for N = {n} samples: expected an integer in "
-            f"1..{max_levels(n)} (level j needs 2^j <= N)"
-        )
+    levels = check_levels(x.shape[0], levels)
     c, delivered = robust_constants(robust, eff, tuning)
     return _assemble(x, levels, robust, c, delivered, cov, dtype)
 

@@ -6,6 +6,8 @@ import argparse
 import os
 from pathlib import Path
 
+from faces.io import add_input_arguments
+
 
 def enable_compile_cache() -> None:
     """JAX's persistent compilation cache, so that a second ``gmwm`` call does not compile again
@@ -19,10 +21,7 @@ def enable_compile_cache() -> None:
 
 def add_parser(sub) -> None:
     p = sub.add_parser("fit", help="GMWM fit of a noise model to one column of a CSV/text file")
-    p.add_argument("file")
-    p.add_argument("--column", default=None, help="header name or 0-based index (default: first)")
-    p.add_argument("--sep", default="comma", choices=["comma", "semicolon", "tab", "whitespace"])
-    p.add_argument("--no-header", action="store_true", help="the file has no header row")
+    add_input_arguments(p)
     p.add_argument("--freq", type=float, required=True, help="sampling frequency in Hz")
     p.add_argument("--model", required=True, help="e.g. WN+GM+RW (terms WN, QN, GM, RW, DR; GM may repeat)")
     p.add_argument("--robust", action="store_true", help="robust (Tukey biweight) wavelet variance")
@@ -71,14 +70,14 @@ def summary(result, unit: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from faces.io import SEPARATORS, dumps, read_column, write_atomic
+    from faces.io import dumps, read_input, write_atomic
 
     if not args.freq > 0 or args.freq == float("inf"):
         raise ValueError(f"--freq must be a finite frequency > 0 Hz, got {args.freq!r}")
     from sim.imu_models import parse_model
 
     parse_model(args.model)  # a bad model string fails before the file is read
-    values = read_column(args.file, args.column, sep=SEPARATORS[args.sep], header=not args.no_header)
+    values = read_input(args)
 
     enable_compile_cache()
     import jax.numpy as jnp

@@ -16,6 +16,19 @@ from validation.files import write_atomic  # noqa: F401  (re-exported for the fa
 SEPARATORS = {"comma": ",", "semicolon": ";", "tab": "\t", "whitespace": None}
 
 
+def add_input_arguments(p) -> None:
+    """The recording arguments every file subcommand takes: FILE, --column, --sep, --no-header."""
+    p.add_argument("file")
+    p.add_argument("--column", default=None, help="header name or 0-based index (default: first)")
+    p.add_argument("--sep", default="comma", choices=list(SEPARATORS))
+    p.add_argument("--no-header", action="store_true", help="the file has no header row")
+
+
+def read_input(args) -> list[float]:
+    """The column chosen by :func:`add_input_arguments`' options."""
+    return read_column(args.file, args.column, sep=SEPARATORS[args.sep], header=not args.no_header)
+
+
 def _open_text(path: Path):
     if not path.exists():
         raise FileNotFoundError(f"no such file: {path}")

@@ -44,7 +44,7 @@ def run_default(n: int, seed: int) -> int:
         model = NoiseModel.from_continuous(spec, kf, freq)
         key, sub = jax.random.split(key)
         x = model.simulate(sub, n)
-        wv = wavelet_variance(x)
+        wv = wavelet_variance(x, cov=True)  # the covariance is the fit's weighting
         theory = model.theoretical_wv(wv.scales)
         print(f"\n== {name}: {model.spec} at {freq:g} Hz, N = {n} ==")
         print(table(["term", "discrete", "KF", "value", "unit"], kf_rows(model, freq, unit)))
@@ -57,7 +57,7 @@ def run_default(n: int, seed: int) -> int:
         print(table(["tau", "tau [s]", "theoretical nu2", "empirical nu2", "95% CI", "in CI"], rows))
         inside = float(jnp.mean((wv.ci_low <= theory) & (theory <= wv.ci_high)))
         print(f"theoretical WV inside the empirical 95% CI at {inside:.0%} of {wv.scales.size} scales")
-        res = fit(x, spec, freq)
+        res = fit(wv, spec, freq)
         print(f"\nGMWM fit of {spec}: objective {float(res.objective):.3f} on {res.dof} dof, "
               f"p-value {float(res.p_value):.3g}, {'converged' if bool(res.converged) else 'NOT converged'}")
         rows = []

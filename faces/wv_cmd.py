@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 
+from faces.io import add_input_arguments
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("wv", help="Haar wavelet variance of one column of a CSV/text file")
-    p.add_argument("file")
-    p.add_argument("--column", default=None, help="header name or 0-based index (default: first)")
-    p.add_argument("--sep", default="comma", choices=["comma", "semicolon", "tab", "whitespace"])
-    p.add_argument("--no-header", action="store_true", help="the file has no header row")
+    add_input_arguments(p)
     p.add_argument("--freq", type=float, default=None, help="sampling frequency in Hz (scales in seconds)")
     p.add_argument("--robust", action="store_true", help="Tukey-biweight robust estimator")
     p.add_argument("--eff", type=float, default=0.6, help="Gaussian efficiency of the robust estimator")
@@ -21,11 +20,11 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from faces.io import SEPARATORS, dumps, read_column
+    from faces.io import dumps, read_input
 
     if args.freq is not None and not args.freq > 0:
         raise ValueError(f"--freq must be > 0 Hz, got {args.freq!r}")
-    values = read_column(args.file, args.column, sep=SEPARATORS[args.sep], header=not args.no_header)
+    values = read_input(args)
 
     import jax.numpy as jnp
 

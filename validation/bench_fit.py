@@ -22,6 +22,7 @@ import jax.numpy as jnp
 
 from estimator.gmwm import fit, fit_many
 from sim.imu_models import NoiseModel
+from validation.files import emit
 from validation.timing import best_warm_time
 
 WN_GM_RW = ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-3, "tau": 2.0}, {"sqrt_q": 1e-3}], 400.0)
@@ -81,13 +82,7 @@ def main(argv=None) -> str:
     per = (time.perf_counter() - t) / loop
     lines.append(f"| Python loop of fit {spec} ({loop} fits, warm) | {n} | | {per:.3f} per fit | {1 / per:.1f} | | |")
     lines += ["", f"Batch against loop: {rate * per:.1f}x the fits per second."]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        from validation.files import write_atomic
-
-        write_atomic(args.out, text)
-    return text
+    return emit("\n".join(lines) + "\n", args.out)
 
 
 if __name__ == "__main__":

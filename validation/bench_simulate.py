@@ -16,6 +16,7 @@ import time
 import jax
 
 from sim.imu_models import Drift, GaussMarkov, NoiseModel, QuantizationNoise, RandomWalk, WhiteNoise
+from validation.files import emit
 from validation.timing import best_warm_time
 
 
@@ -60,13 +61,7 @@ def main(argv=None) -> str:
     ]
     for name, t in rows:
         lines.append(f"| {name} | {t:.3f} | {t / t_floor:.2f} | {t / t_sim:.2f} |")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        from validation.files import write_atomic
-
-        write_atomic(args.out, text)
-    return text
+    return emit("\n".join(lines) + "\n", args.out)
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 
 from estimator import default_levels, wavelet_variance
+from validation.files import emit
 from validation.timing import best_warm_time
 
 
@@ -82,13 +83,7 @@ def main(argv=None) -> str:
                                  "series in tests/estimator/test_wavelet_variance.py)")
         for name, t in rows:
             lines.append(f"| {n:,} | {name} | {t:.3f} | {t / t_cls:.2f} |")
-    text = "\n".join(lines + [""] + acc_lines) + "\n"
-    print(text)
-    if args.out:
-        from validation.files import write_atomic
-
-        write_atomic(args.out, text)
-    return text
+    return emit("\n".join(lines + [""] + acc_lines) + "\n", args.out)
 
 
 if __name__ == "__main__":

@@ -20,3 +20,11 @@ def write_atomic(path: str | Path, text: str) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def emit(text: str, out: str | Path | None) -> str:
+    """Print a benchmark report and, when ``out`` is given, write it there atomically."""
+    print(text)
+    if out:
+        write_atomic(out, text)
+    return text

@@ -5,7 +5,7 @@ conversions to and from the continuous-time Kalman-filter parameters, its closed
 wavelet variance, and an exact simulator. This package imports nothing else of the project.
 """
 
-from ._base import NoiseProcess
+from ._base import NoiseProcess, check_freq
 from .drift import Drift
 from .gauss_markov import GaussMarkov, ar1_haar_wv
 from .model import PROCESSES, NoiseModel, parse_model
@@ -23,5 +23,6 @@ __all__ = [
     "RandomWalk",
     "WhiteNoise",
     "ar1_haar_wv",
+    "check_freq",
     "parse_model",
 ]
