@@ -4,7 +4,8 @@
 
 with ``nu(theta) = sum_k nu_k(theta_k)`` the model's theoretical Haar WV at scales 2^1..2^J and
 ``Omega = V^-1`` the inverse of the asymptotic covariance of ``nu_hat`` (its diagonal only with
-``weighting="diag"``). The objective is written as ``|W (nu_hat - nu(theta))|^2`` with
+``weighting="diag"``), computed from the spectrum of a pilot fit (:func:`pilot_covariance`).
+The objective is written as ``|W (nu_hat - nu(theta))|^2`` with
 ``Omega = W^T W`` and minimised by Levenberg-Marquardt (optimistix) on the whitened residuals,
 in the unconstrained parameters of each process (log variances, ``log(beta dt)`` for GM), with
 exact Jacobians by forward-mode autodiff.
@@ -34,6 +35,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
 from sim.imu_models import NoiseModel, check_freq
 
+from .covariance import model_wv_covariance
 from .gof import gof_p_value
 from .layout import LOG_BETA_DT_RANGE, Layout, layout_of
 from .starts import grid_starts, subsets
@@ -100,13 +102,25 @@ class _Core(eqx.Module):
     num_steps: Int[Array, " M"]
 
 
-@partial(jax.jit, static_argnames=("layout", "weighting", "n_starts", "max_steps", "rtol"))
-def _fit_core(
-    nu_hat, cov, tau, layout: Layout, weighting: str, n_starts: int, max_steps: int, rtol: float
-):
+def pilot_covariance(layout: Layout, nu_hat, tau, n: int, eff: float, weighting: str) -> Float[Array, "J J"]:
+    """The weighting's covariance: the model covariance of nu_hat (:mod:`estimator.covariance`) at a
+    pilot fit, the best grid point of the full model under the chi-square variances
+    ``2 nu_hat^2 / eta_j`` (the two-step GMM estimator: the weights are a fixed function of the data,
+    not of the parameters being fitted)."""
+    eta = jnp.maximum((n - tau + 1.0) / tau, 1.0) * eff
+    grid_u, _, _ = grid_starts(layout, nu_hat, jnp.diag(jnp.sqrt(eta / 2.0) / nu_hat), tau, 1)
+    pilot = NoiseModel(layout.components(grid_u[-1, 0]))
+    cov = model_wv_covariance(pilot.difference_spectrum, n, tau.shape[0], eff)
     # A floor of (1e-7 nu_hat)^2 on the variances keeps the weights finite for a noiseless
     # series (a pure drift has an exact WV and a zero covariance); it is far below any real noise.
-    cov = cov + jnp.diag(jnp.square(1e-7 * nu_hat))
+    return cov + jnp.diag(jnp.square(1e-7 * nu_hat))
+
+
+@partial(jax.jit, static_argnames=("layout", "weighting", "n_starts", "max_steps", "rtol", "n", "eff"))
+def _fit_core(
+    nu_hat, tau, layout: Layout, weighting: str, n_starts: int, max_steps: int, rtol: float, n: int, eff: float
+):
+    cov = pilot_covariance(layout, nu_hat, tau, n, eff, weighting)
     whiten = whitening(cov, weighting)
     k = layout.n_components
     masks, lv_idx, lv_sub = _level_tables(k)
@@ -198,6 +212,7 @@ class GMWMFit(eqx.Module):
             WV below ``BOUNDARY_SHARE`` at every scale, or a GM correlation time at its clamp).
         theoretical_wv, component_wv: the fitted WV and each component's, at ``wv.scales``.
         submodel_objective: the objective of every sub-model (masks in ``submodel_masks``).
+        cov: V, the covariance of nu_hat that the weighting inverts.
     """
 
     model: NoiseModel
@@ -214,6 +229,7 @@ class GMWMFit(eqx.Module):
     submodel_objective: Float[Array, " M"]
     u: Float[Array, " p"]
     submodel_u: Float[Array, "M p"]
+    cov: Float[Array, "J J"]
     dof: int = eqx.field(static=True)
     weighting: str = eqx.field(static=True)
 
@@ -286,6 +302,7 @@ def _finish(core: _Core, whiten, cov, wv: WaveletVariance, layout: Layout, freq,
         submodel_objective=core.objective,
         u=u,
         submodel_u=core.u,
+        cov=cov,
         dof=tau.shape[-1] - layout.n_params,
         weighting=weighting,
     )
@@ -308,12 +325,12 @@ def _check_args(model, weighting, levels: int, n_starts: int) -> Layout:
 
 @eqx.filter_jit
 def _fit_wv(wv: WaveletVariance, layout: Layout, freq, weighting, n_starts, max_steps, rtol) -> GMWMFit:
-    core, whiten, cov = _fit_core(wv.nu2, wv.cov, wv.scales, layout, weighting, n_starts, max_steps, rtol)
+    core, whiten, cov = _fit_core(wv.nu2, wv.scales, layout, weighting, n_starts, max_steps, rtol, wv.n, wv.eff)
     return _finish(core, whiten, cov, wv, layout, freq, weighting)
 
 
 def _fit_series(x, layout, freq, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol) -> GMWMFit:
-    wv = _assemble(x, levels, robust, c, delivered, True, jnp.float64)
+    wv = _assemble(x, levels, robust, c, delivered, False, jnp.float64)
     return _fit_wv(wv, layout, freq, weighting, n_starts, max_steps, rtol)
 
 
@@ -344,7 +361,7 @@ def fit(
     rtol: float = 1e-8,
 ) -> GMWMFit:
     """Fit ``model`` (e.g. ``"WN+GM+RW"``) to a series sampled at ``freq`` Hz, or to its
-    :class:`WaveletVariance` (computed with ``cov=True``).
+    :class:`WaveletVariance`.
 
     Args:
         robust, eff, levels: how the wavelet variance is computed (see ``wavelet_variance``).
@@ -354,8 +371,6 @@ def fit(
     """
     if isinstance(x_or_wv, WaveletVariance):
         wv = x_or_wv
-        if wv.cov is None:
-            raise ValueError("the wavelet variance has no covariance: compute it with wavelet_variance(x, cov=True)")
         f, layout, _, _, _ = _prepare(model, freq, wv.n, wv.levels, False, eff, weighting, n_starts)
         return _fit_wv(wv, layout, f, weighting, n_starts, max_steps, rtol)
     x = _check_series(x_or_wv)

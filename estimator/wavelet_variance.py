@@ -184,7 +184,15 @@ def _gaussian_cov_core(x: Array, levels: int, chunk: int = 2**15) -> Array:
     # 1 / 4 sin^2(pi f)). Where both are sound they agree, so the smaller one is kept.
     f_all = jnp.arange(spec_d.shape[0]) / n_fft
     spec = jnp.minimum(spec_d, 4.0 * jnp.square(jnp.sin(jnp.pi * f_all)) * spec_x)  # as I_d(f_k), f_k = k / n_fft
-    k_max = (n_fft - 1) // 2  # strictly inside (0, 1/2): chi-square(2) ordinates only
+    # E[I^2] = 2 S^2 for a periodogram ordinate: halve the integral of the squared estimates
+    return 0.5 * integrate_kernels(spec, n_fft, levels, chunk)
+
+
+def integrate_kernels(spec: Array, n_fft: int, levels: int, chunk: int = 2**15) -> Array:
+    """``C_ik = int_{-1/2}^{1/2} G_i G_k df`` with ``G_j = |H_j(f)|^2 S_x(f)``, summed on the grid
+    f_k = k / n_fft, 0 < f_k < 1/2, from ``spec[k] = 4 sin^2(pi f_k) S_x(f_k)`` (the spectrum of the
+    first difference), k = 0..n_fft/2. The f = 0 ordinate is left to the caller."""
+    k_max = (n_fft - 1) // 2  # strictly inside (0, 1/2)
     n_chunks = -(-k_max // chunk)
     k = jnp.arange(1, n_chunks * chunk + 1)
     valid = k <= k_max
@@ -202,13 +210,12 @@ def _gaussian_cov_core(x: Array, levels: int, chunk: int = 2**15) -> Array:
             rows.append(sn2)
             sn2 = 4.0 * sn2 * (1.0 - sn2)
         ratio2 = jnp.stack(rows, axis=1) / sf2[:, None]  # [chunk, J]
-        # |H_j|^2 S_x = [4 sin^4(pi f m) / (tau^2 sin^2(pi f))] I_d / (4 sin^2(pi f))
+        # |H_j|^2 S_x = [4 sin^4(pi f m) / (tau^2 sin^2(pi f))] S_d / (4 sin^2(pi f))
         g = jnp.square(ratio2) / (tau[None, :] ** 2) * s_c[:, None]
         return acc + g.T @ g, None
 
     acc, _ = jax.lax.scan(body, jnp.zeros((levels, levels)), (f, spec))
-    # two-sided integral (x2) over a grid of spacing 1/n_fft, with E[I^2] = 2 S^2 (/2)
-    return acc / n_fft
+    return 2.0 * acc / n_fft  # two-sided integral over a grid of spacing 1 / n_fft
 
 
 def check_levels(n: int, levels: int | None) -> int:

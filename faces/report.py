@@ -44,7 +44,7 @@ def run_default(n: int, seed: int) -> int:
         model = NoiseModel.from_continuous(spec, kf, freq)
         key, sub = jax.random.split(key)
         x = model.simulate(sub, n)
-        wv = wavelet_variance(x, cov=True)  # the covariance is the fit's weighting
+        wv = wavelet_variance(x)
         theory = model.theoretical_wv(wv.scales)
         print(f"\n== {name}: {model.spec} at {freq:g} Hz, N = {n} ==")
         print(table(["term", "discrete", "KF", "value", "unit"], kf_rows(model, freq, unit)))

@@ -83,6 +83,13 @@ class NoiseProcess(eqx.Module):
         """The Kalman-filter table entries at sampling frequency ``freq`` (Hz)."""
 
     @abc.abstractmethod
+    @abc.abstractmethod
+    def difference_spectrum(self, f: ArrayLike) -> Array:
+        """Spectral density of the first difference ``x_k - x_{k-1}`` at frequency ``f``
+        (cycles/sample, |f| <= 1/2; ◇^2 per cycle/sample), normalised so that its integral over
+        (-1/2, 1/2) is the difference's variance. Finite for every process, random walk included;
+        the spectrum of x itself is this divided by ``4 sin^2(pi f)``. Zero for a deterministic term."""
+
     def theoretical_wv(self, tau: ArrayLike) -> Array:
         """Closed-form Haar (MODWT) wavelet variance at dyadic scales ``tau`` (samples)."""
 

@@ -39,6 +39,10 @@ class Drift(NoiseProcess):
         check_freq(freq)
         return {"omega": self.mu * freq}
 
+    def difference_spectrum(self, f: ArrayLike) -> Array:
+        """Zero: a drift is deterministic and adds nothing to the variance of the estimated WV."""
+        return jnp.zeros(jnp.broadcast_shapes(jnp.shape(f), jnp.shape(self.mu)), dtype=self.mu.dtype)
+
     def theoretical_wv(self, tau: ArrayLike) -> Array:
         """``nu2(tau) = mu^2 tau^2 / 16`` (the squared Haar coefficient of a line)."""
         tau = as_float(tau)

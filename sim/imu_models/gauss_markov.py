@@ -164,6 +164,12 @@ class GaussMarkov(NoiseProcess):
         """``sigma2 / (1 - phi^2)`` (◇^2)."""
         return self.sigma2 / ((1.0 - self.phi) * (1.0 + self.phi))
 
+    def difference_spectrum(self, f: ArrayLike) -> Array:
+        """``4 sin^2(pi f) sigma2 / (1 - 2 phi cos(2 pi f) + phi^2)``, the denominator written as
+        ``(1 - phi)^2 + 4 phi sin^2(pi f)`` to stay exact for phi near 1."""
+        s2 = jnp.square(jnp.sin(jnp.pi * as_float(f)))
+        return 4.0 * s2 * self.sigma2 / (jnp.square(1.0 - self.phi) + 4.0 * self.phi * s2)
+
     def theoretical_wv(self, tau: ArrayLike) -> Array:
         """The AR(1) Haar wavelet variance; see :func:`ar1_haar_wv`."""
         return ar1_haar_wv(self.phi, self.sigma2, tau)

@@ -98,6 +98,10 @@ class NoiseModel(eqx.Module):
     def to_continuous(self, freq: ArrayLike) -> list[dict[str, Array]]:
         return [c.to_continuous(freq) for c in self.components]
 
+    def difference_spectrum(self, f: ArrayLike) -> Array:
+        """The sum of the components' difference spectra."""
+        return sum(c.difference_spectrum(f) for c in self.components)
+
     def theoretical_wv(self, tau: ArrayLike) -> Array:
         """``nu2(tau) = sum_i nu2_i(tau)``."""
         return sum(c.theoretical_wv(tau) for c in self.components)

@@ -36,6 +36,10 @@ class QuantizationNoise(NoiseProcess):
         del freq
         return {"Q": jnp.sqrt(self.q2)}
 
+    def difference_spectrum(self, f: ArrayLike) -> Array:
+        """``16 sin^4(pi f) q2``: x is the difference of white noise of variance q2 (12 q2 var(Y))."""
+        return 16.0 * jnp.square(jnp.square(jnp.sin(jnp.pi * as_float(f)))) * self.q2
+
     def theoretical_wv(self, tau: ArrayLike) -> Array:
         """``nu2(tau) = 6 q2 / tau^2``."""
         tau = as_float(tau)

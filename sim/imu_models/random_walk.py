@@ -39,6 +39,10 @@ class RandomWalk(NoiseProcess):
         check_freq(freq)
         return {"sqrt_q": jnp.sqrt(self.gamma2 * freq)}
 
+    def difference_spectrum(self, f: ArrayLike) -> Array:
+        """``gamma2``: the increments are white."""
+        return jnp.broadcast_to(self.gamma2, jnp.broadcast_shapes(jnp.shape(f), jnp.shape(self.gamma2)))
+
     def theoretical_wv(self, tau: ArrayLike) -> Array:
         """``nu2(tau) = gamma2 (tau^2 + 2) / (12 tau)``."""
         tau = as_float(tau)

@@ -39,6 +39,10 @@ class WhiteNoise(NoiseProcess):
         check_freq(freq)
         return {"sqrt_q": jnp.sqrt(self.sigma2 / freq)}
 
+    def difference_spectrum(self, f: ArrayLike) -> Array:
+        """``4 sin^2(pi f) sigma2``."""
+        return 4.0 * jnp.square(jnp.sin(jnp.pi * as_float(f))) * self.sigma2
+
     def theoretical_wv(self, tau: ArrayLike) -> Array:
         """``nu2(tau) = sigma2 / tau``."""
         return self.sigma2 / as_float(tau)

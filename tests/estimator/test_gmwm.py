@@ -125,13 +125,12 @@ def test_nnls_solves_every_submodel_exactly():
 
 def test_linear_model_is_the_weighted_least_squares_solution():
     """WN+QN+RW is linear in (sigma2, q2, gamma2): with all three supported, the fit equals the
-    closed-form weighted least squares solution (here from lstsq on the whitened design), to 1e-8."""
+    closed-form weighted least squares solution under its weights (lstsq on the whitened design), to 1e-8."""
     spec, kf, freq, n, _ = RECOVERY["QN+WN+RW"]
     _, xs = _simulate(spec, kf, freq, n, 1, seed=5)
-    wv = wavelet_variance(xs[0], cov=True)
+    wv = wavelet_variance(xs[0])
     res = fit(wv, spec, freq)
-    cov = wv.cov + jnp.diag(jnp.square(1e-7 * wv.nu2))
-    w = jnp.diag(1 / jnp.sqrt(jnp.diagonal(cov)))
+    w = jnp.diag(1 / jnp.sqrt(jnp.diagonal(res.cov)))
     tau = wv.scales
     design = jnp.stack([1.0 / tau, 6.0 / tau**2, (tau**2 + 2.0) / (12.0 * tau)], axis=1)  # WN, QN, RW
     coef = jnp.linalg.lstsq(w @ design, w @ wv.nu2)[0]
@@ -179,17 +178,16 @@ def test_objective_is_calibrated_under_the_true_model():
     and the rate of p < 0.05 is within 4 binomial SE of 5%; the diagonal weighting's Satterthwaite
     p-values satisfy the same rate check.
 
-    The law is asymptotic: it is checked on the J = 10 scales with at least 16 equivalent degrees of
-    freedom (N = 2^14). With all 13 default scales the objective averages about 1.8 (J - p) here:
-    the Gaussian covariance underestimates the variance of the 2-3 largest scales (eta < 8).
+    The weighting is the model covariance at a pilot fit; with the periodogram-based covariance
+    instead, the objective averaged 1.8 (J - p) here (noisy weights at the largest scales).
     """
     spec, kf, freq, n, _ = RECOVERY["WN+RW"]
     reps = 200
     _, xs = _simulate(spec, kf, freq, 2**14, reps, seed=1)
-    full = fit_many(xs, spec, freq, weighting="full", levels=10)
+    full = fit_many(xs, spec, freq, weighting="full")
     dof = full.dof
     assert abs(float(jnp.mean(full.objective)) - dof) < 4 * math.sqrt(2 * dof / reps)
     se = math.sqrt(0.05 * 0.95 / reps)
-    for res in (full, fit_many(xs, spec, freq, weighting="diag", levels=10)):
+    for res in (full, fit_many(xs, spec, freq, weighting="diag")):
         rate = float(jnp.mean(res.p_value < 0.05))
         assert abs(rate - 0.05) < 4 * se, rate
