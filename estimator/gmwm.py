@@ -102,7 +102,7 @@ class _Core(eqx.Module):
     num_steps: Int[Array, " M"]
 
 
-def pilot_covariance(layout: Layout, nu_hat, tau, n: int, eff: float, weighting: str) -> Float[Array, "J J"]:
+def pilot_covariance(layout: Layout, nu_hat, tau, n: int, eff: float) -> Float[Array, "J J"]:
     """The weighting's covariance: the model covariance of nu_hat (:mod:`estimator.covariance`) at a
     pilot fit, the best grid point of the full model under the chi-square variances
     ``2 nu_hat^2 / eta_j`` (the two-step GMM estimator: the weights are a fixed function of the data,
@@ -120,7 +120,7 @@ def pilot_covariance(layout: Layout, nu_hat, tau, n: int, eff: float, weighting:
 def _fit_core(
     nu_hat, tau, layout: Layout, weighting: str, n_starts: int, max_steps: int, rtol: float, n: int, eff: float
 ):
-    cov = pilot_covariance(layout, nu_hat, tau, n, eff, weighting)
+    cov = pilot_covariance(layout, nu_hat, tau, n, eff)
     whiten = whitening(cov, weighting)
     k = layout.n_components
     masks, lv_idx, lv_sub = _level_tables(k)
