@@ -149,7 +149,7 @@ def _newton(w2, valid, count, c2, a, lo, hi, ls0, max_iter):
 
     def cond(state):
         i, lo, hi, ls, step, _, _ = state
-        return (i < max_iter) & (jnp.abs(step) > 1e-14) & (hi - lo > 1e-14)
+        return (i < max_iter) & (jnp.abs(step) > 1e-13) & (hi - lo > 1e-13)
 
     def body(state):
         i, lo, hi, ls, _, _, _ = state
@@ -157,7 +157,9 @@ def _newton(w2, valid, count, c2, a, lo, hi, ls0, max_iter):
         lo = jnp.where(g >= 0.0, ls, lo)
         hi = jnp.where(g < 0.0, ls, hi)
         newton = ls - g / jnp.where(slope < 0.0, slope, -1.0)
-        ok = (slope < 0.0) & (newton > lo) & (newton < hi)
+        # Inclusive bounds: once the step is below the rounding of ls, newton equals ls, which
+        # is now an end of the bracket; that is convergence (step 0), not a reason to bisect.
+        ok = (slope < 0.0) & (newton >= lo) & (newton <= hi)
         new = jnp.where(ok, newton, 0.5 * (lo + hi))
         return i + 1, lo, hi, new, new - ls, g, slope
 

@@ -246,3 +246,32 @@ def test_biweight_scale_without_a_root_returns_the_maximiser():
     ls = jnp.linspace(jnp.log(0.05), jnp.log(20.0), 20001)
     best = float(jnp.exp(ls[jnp.argmax(mean_rho(ls))]))
     assert abs(float(jnp.log(s / best))) < 2e-4, (s, best)
+
+
+def test_biweight_polish_converges_without_the_fallback():
+    """Above 2^16 coefficients the root found on a subsample is polished by Newton on all of them.
+    Once a step drops below the rounding of log s, the iterate sits on an end of the Newton
+    bracket; that must count as convergence. It once triggered a bisection towards the bracket's
+    other end instead (6 of these 16 seeds then ended with |g| ~ 1e-5 or NaN, and sent that level
+    through the slow full search). The polish must reach |g| < 1e-12 (g is a mean of O(1) terms,
+    rounding ~ 1e-15) in its 8 passes, on the decreasing branch, at the root that the bracketed
+    search on all the data finds (to 1e-12 in log s)."""
+    from estimator import robust
+
+    c = biweight_tuning(0.6)
+    a, _ = biweight_constants(c)
+    n = 2**19
+
+    @jax.jit
+    def polish_and_full(key):
+        w2 = jnp.square(1e-4 * jax.random.normal(key, (n,)))
+        valid = jnp.ones(n, bool)
+        sub = w2[:: n // robust._SUBSAMPLE]
+        ls_sub = robust._solve_bracketed(sub, jnp.ones(sub.shape, bool), sub.shape[0], c**2, a)[0]
+        ls, g, slope = robust._newton(w2, valid, n, c**2, a, -jnp.inf, jnp.inf, ls_sub, robust._MAX_POLISH)
+        return ls, g, slope, robust._solve_bracketed(w2, valid, n, c**2, a)[0]
+
+    for i in range(16):
+        ls, g, slope, ls_full = polish_and_full(jax.random.key(i))
+        assert abs(float(g)) < 1e-12 and float(slope) < 0.0, (i, float(g), float(slope))
+        assert abs(float(ls - ls_full)) < 1e-12, (i, float(ls), float(ls_full))
