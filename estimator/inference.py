@@ -43,12 +43,11 @@ from jaxtyping import Array, Bool, Float, PRNGKeyArray
 
 from sim.imu_models import NoiseModel
 
-from .chi2 import chi2_ppf
 from .covariance import model_wv_covariance
 from .gmwm import GMWMFit, _finish, _fit_core, whitening
 from .layout import Layout, layout_of
 from .robust import biweight_tuning
-from .wavelet_variance import WaveletVariance, _wv_core
+from .wavelet_variance import WaveletVariance, _wv_core, ci_factors
 
 jax.config.update("jax_enable_x64", True)
 
@@ -364,9 +363,9 @@ def wv_from_nu(nu2: Float[Array, " J"], n: int, robust: bool, eff: float) -> Wav
     levels = nu2.shape[-1]
     scales = 2.0 ** jnp.arange(1, levels + 1)
     n_coef = n - 2 ** jnp.arange(1, levels + 1) + 1
-    eta = jnp.maximum(n_coef / scales, 1.0) * eff
+    low, high = ci_factors(n, levels, eff)
     return WaveletVariance(
-        scales=scales, nu2=nu2, ci_low=eta * nu2 / chi2_ppf(0.975, eta), ci_high=eta * nu2 / chi2_ppf(0.025, eta),
+        scales=scales, nu2=nu2, ci_low=low * nu2, ci_high=high * nu2,
         n_coef=n_coef, cov=None, n=n, robust=robust, eff=eff,
     )
 

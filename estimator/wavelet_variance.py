@@ -17,7 +17,7 @@ accumulated in float64 even on the float32 path.
 
 from __future__ import annotations
 
-from functools import partial
+from functools import lru_cache, partial
 
 import equinox as eqx
 import jax
@@ -289,15 +289,34 @@ def robust_constants(robust: bool, eff: float, tuning: float | None) -> tuple[Ar
     return c, float(biweight_constants(c)[1])
 
 
+def ci_factors(n: int, levels: int, eff: float) -> tuple[Array, Array]:
+    """``(eta / chi2_{0.975}(eta), eta / chi2_{0.025}(eta))``, ``eta_j = max(M_j / 2^j, 1) eff``:
+    the factors that turn ``nu2`` into its 95% chi-square interval.
+
+    They depend on the static N, J and efficiency only, so they are computed once, eagerly (also
+    when called under ``jit``) and cached: the quantile's Newton steps each run an incomplete-gamma
+    series loop, thousands of sequential iterations that cost little on a CPU but about a second
+    of kernel launches per fit on a GPU.
+    """
+    return _ci_factors(int(n), int(levels), float(eff))
+
+
+@lru_cache(maxsize=1024)
+def _ci_factors(n: int, levels: int, eff: float) -> tuple[Array, Array]:
+    with jax.ensure_compile_time_eval():
+        scales = 2.0 ** jnp.arange(1, levels + 1)
+        eta = jnp.maximum((n - scales + 1.0) / scales, 1.0) * eff
+        return eta / chi2_ppf(0.975, eta), eta / chi2_ppf(0.025, eta)
+
+
 def _assemble(x: Array, levels: int, robust: bool, c: Array, delivered: float, cov: bool, dtype) -> WaveletVariance:
     """The traceable part of :func:`wavelet_variance` (usable under ``jit`` and ``vmap``)."""
     n = x.shape[0]
     nu2 = _wv_core(x, levels, robust, c, dtype)
     scales = 2.0 ** jnp.arange(1, levels + 1)
     n_coef = n - 2 ** jnp.arange(1, levels + 1) + 1
-    eta = jnp.maximum(n_coef / scales, 1.0) * delivered
-    ci_low = eta * nu2 / chi2_ppf(0.975, eta)
-    ci_high = eta * nu2 / chi2_ppf(0.025, eta)
+    low, high = ci_factors(n, levels, delivered)
+    ci_low, ci_high = low * nu2, high * nu2
     covariance = None
     if cov:
         c_mat = _gaussian_cov_core(x, levels)
