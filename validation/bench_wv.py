@@ -82,7 +82,8 @@ def main(argv=None) -> str:
                 acc_lines.append("(reference: the float64 pyramid, exact to 1e-12 on the dyadic version of this "
                                  "series in tests/estimator/test_wavelet_variance.py)")
         for name, t in rows:
-            lines.append(f"| {n:,} | {name} | {t:.3f} | {t / t_cls:.2f} |")
+            lines.append(f"| {n:,} | {name} | {t:.4g} | {t / t_cls:.2f} |")
+            print(lines[-1], flush=True)  # a run cut short by a time limit keeps its rows
     return emit("\n".join(lines + [""] + acc_lines) + "\n", args.out)
 
 
