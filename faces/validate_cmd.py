@@ -17,6 +17,14 @@ def add_parser(sub) -> None:
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--shard", action="store_true", help="shard the replications over every device JAX sees")
     p.add_argument(
+        "--batch-samples",
+        type=int,
+        default=None,
+        metavar="N",
+        help="samples per vmapped batch, replications x length (default 2^23 = 8388608; a GPU takes more); "
+        "the results do not depend on it (to the solver's tolerance)",
+    )
+    p.add_argument(
         "--coordinator",
         default=None,
         metavar="HOST:PORT",
@@ -36,11 +44,14 @@ def run(args: argparse.Namespace) -> int:
         initialize(args.coordinator, args.num_processes, args.process_id)
     from faces.fit_cmd import enable_compile_cache
     from validation.report import write_report
-    from validation.study import load_study, run_study
+    from validation.study import BATCH_ELEMENTS, load_study, run_study
 
     if args.quick == (args.study is not None):
         raise ValueError("give a study (file or shipped name) or --quick, not both or neither")
     study = load_study("quick" if args.quick else args.study)
+    batch_elements = BATCH_ELEMENTS if args.batch_samples is None else args.batch_samples
+    if batch_elements < 1:
+        raise ValueError(f"--batch-samples {args.batch_samples}: expected a positive number of samples")
     mesh = None
     if args.shard or args.coordinator is not None:
         from validation.distributed import replication_mesh
@@ -48,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
         mesh = replication_mesh()
     enable_compile_cache()
     out = Path(args.out)
-    res = run_study(study, out, progress=args.process_id == 0, resume=not args.no_resume, mesh=mesh)
+    res = run_study(study, out, progress=args.process_id == 0, resume=not args.no_resume, mesh=mesh,
+                    batch_elements=batch_elements)
     if args.process_id != 0:
         return 0 if res.passed else 1
     folder = write_report(res, out, figures=not args.no_figures)

@@ -215,10 +215,14 @@ class FreqResult:
         return self.__dict__.copy()
 
 
-def run_frequency(study: Study, freq: float, *, progress: bool = False, mesh=None) -> FreqResult:
+def run_frequency(study: Study, freq: float, *, progress: bool = False, mesh=None,
+                  batch_elements: int = BATCH_ELEMENTS) -> FreqResult:
     """Simulate and fit all replications at one frequency (see the module docstring). With a
     ``mesh`` (:func:`validation.distributed.replication_mesh`) the replications of a batch are
-    sharded over its devices, across processes too; the results are the same."""
+    sharded over its devices, across processes too; the results are the same. A batch holds at
+    most ``batch_elements`` samples (replications x N; larger suits a GPU's memory); replication
+    r always draws from ``fold_in(root, r)``, so the batching does not change the results (beyond
+    the order of floating-point reductions: the estimates agree to the solver's tolerance)."""
     import time
 
     from . import distributed
@@ -231,7 +235,7 @@ def run_frequency(study: Study, freq: float, *, progress: bool = False, mesh=Non
     clean = jnp.asarray(signal.values[0, :, c])  # length 1 when constant: broadcast in the sum
     params = study.parameters()
     kf_index = {key: col for col, key in enumerate(link_names(layout_of(study.model))[1])}
-    most = max(1, min(study.replications, BATCH_ELEMENTS // n))
+    most = max(1, min(study.replications, batch_elements // n))
     batch = -(-study.replications // -(-study.replications // most))  # equal batches: little padding
     if mesh is not None:
         batch = -(-batch // mesh.size) * mesh.size  # every device gets the same number of rows
@@ -374,7 +378,7 @@ class StudyResult:
 
 
 def run_study(study: Study, out_dir: str | Path | None = None, *, progress: bool = False, resume: bool = True,
-              mesh=None) -> StudyResult:
+              mesh=None, batch_elements: int = BATCH_ELEMENTS) -> StudyResult:
     """Run every frequency of ``study``; with ``out_dir``, checkpoint each finished frequency to
     ``out_dir/<name>/partial/`` and (``resume``) reuse the checkpoints of an earlier run of the
     same study."""
@@ -388,7 +392,7 @@ def run_study(study: Study, out_dir: str | Path | None = None, *, progress: bool
             if saved.get("fingerprint") == fingerprint:
                 results.append(FreqResult(**saved["result"]))
                 continue
-        fr = run_frequency(study, freq, progress=progress, mesh=mesh)
+        fr = run_frequency(study, freq, progress=progress, mesh=mesh, batch_elements=batch_elements)
         if ck is not None and jax.process_index() == 0:
             write_atomic(ck, json.dumps({"fingerprint": fingerprint, "result": fr.to_json()}) + "\n")
         results.append(fr)

@@ -69,3 +69,20 @@ def test_coverage_among_replications_with_an_interval():
     (s,) = summarize(st, fr)
     assert s.coverage == pytest.approx(2 / 3) and s.interval_share == pytest.approx(0.75)
     assert s.coverage_se == pytest.approx(math.sqrt(2 / 9 / 3))
+
+
+def test_batching_does_not_change_the_results():
+    """Replication r draws from fold_in(root, r) whatever the batch it falls in: one batch of 6
+    and three batches of 2 (batch_elements = 2 x 1024 samples) fit the same series. The batch
+    width changes only the order of floating-point reductions, so the estimates agree to the
+    solver's tolerance (Levenberg-Marquardt's rtol 1e-8; seen 1.4e-11 relative)."""
+    from validation.study import run_frequency
+
+    st = study_from_dict({"name": "b", "freqs": [100.0], "samples": 1024, "replications": 6,
+                          "terms": [{"kind": "WN", "sqrt_q": 1e-3}, {"kind": "RW", "sqrt_q": 1e-4}]})
+    one = run_frequency(st, 100.0)
+    three = run_frequency(st, 100.0, batch_elements=2 * 1024)
+    for a, b in zip(one.estimates, three.estimates, strict=True):
+        assert len(a) == len(b) == 6
+        for x, y in zip(a, b, strict=True):
+            assert math.isclose(x, y, rel_tol=1e-8), (x, y)
