@@ -35,7 +35,7 @@ def test_bad_studies_name_the_entry(patch, message):
 
 
 def test_shipped_studies_load():
-    for name in ("quick", "gyro-mems", "accel-mems"):
+    for name in ("quick", "gyro-mems", "gyro-mems-3h", "accel-mems"):
         st = load_study(name)
         assert st.replications >= 2 and st.freqs
     with pytest.raises(ValueError, match="unknown study 'nope'"):
