@@ -15,7 +15,6 @@ if [ -d .whl ]; then
 fi
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$out/card.txt"
 python3 -c "import jax; print('JAX', jax.__version__, jax.devices())" | tee -a "$out/card.txt"
-git rev-parse --short HEAD 2>/dev/null | tee -a "$out/card.txt"
 step() {  # name limit_s command...
   local name=$1 limit=$2; shift 2
   echo "== $name ($(date -u +%H:%M:%S), limit ${limit}s): $*"
