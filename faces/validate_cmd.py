@@ -9,7 +9,10 @@ from pathlib import Path
 def add_parser(sub) -> None:
     p = sub.add_parser("validate", help="Monte Carlo recovery study: bias, RMSE and identifiability per frequency")
     p.add_argument(
-        "study", nargs="?", default=None, help="a .toml/.yaml study file or a shipped study (quick, gyro-mems, gyro-mems-3h, accel-mems)"
+        "study",
+        nargs="?",
+        default=None,
+        help="a .toml/.yaml study file or a shipped study (quick, gyro-mems, gyro-mems-3h, accel-mems)",
     )
     p.add_argument("--quick", action="store_true", help="run the small shipped study (under a minute)")
     p.add_argument("--out", default="results/studies", metavar="DIR", help="results folder (default results/studies)")

@@ -52,14 +52,15 @@ def main(argv=None) -> str:
     def core(steps):
         return jax.jit(jax.vmap(lambda nu: _fit_core(nu, tau, layout, "diag", 4, steps, 1e-8, n, 1.0)[0].objective))
 
+    core0, core8, core64 = core(0), core(8), core(64)
     stages = [
         ("simulate the series", lambda: sim(keys)),
         ("wavelet variance + intervals", lambda: wv_batch(xs).nu2),
         ("pilot covariance (model spectrum)", lambda: cov_batch(wvs.nu2)),
         ("grid starts", lambda: starts(wvs.nu2, whitens)[0]),
-        ("estimator core, LM max 0 steps", lambda f=core(0): f(wvs.nu2)),
-        ("estimator core, LM max 8 steps", lambda f=core(8): f(wvs.nu2)),
-        ("estimator core, LM max 64 steps (default)", lambda f=core(64): f(wvs.nu2)),
+        ("estimator core, LM max 0 steps", lambda: core0(wvs.nu2)),
+        ("estimator core, LM max 8 steps", lambda: core8(wvs.nu2)),
+        ("estimator core, LM max 64 steps (default)", lambda: core64(wvs.nu2)),
         ("fit_many (WV + core + KF table)", lambda: fit_many(xs, spec, args.freq).objective),
     ]
     times = [(name, best_warm_time(fn, args.repeat)) for name, fn in stages]
