@@ -276,8 +276,15 @@ def selection_report(reps: int, weighting: str, lengths) -> list[str]:
             case += 1
             u = _union_u(name, kf)
             t = time.perf_counter()
-            out = _selection_batch(jax.random.key(7000 + case), u, union, n, reps, weighting, tuple(static_sets))
-            jax.block_until_ready(out[0][0])
+            # Blocks of at most SEL_BLOCK replications: batches of 100 hung XLA:CPU here (see the README)
+            blocks = []
+            for i, start in enumerate(range(0, reps, SEL_BLOCK)):
+                key = jax.random.fold_in(jax.random.key(7000 + case), i)
+                size = min(SEL_BLOCK, reps - start)
+                blocks.append(jax.block_until_ready(
+                    _selection_batch(key, u, union, n, size, weighting, tuple(static_sets))))
+            out = [tuple(jnp.concatenate(parts) for parts in zip(*per_set, strict=True))
+                   for per_set in zip(*blocks, strict=True)]
             dt = time.perf_counter() - t
             for (set_name, cands), (chosen, obj, _wic) in zip(sets.items(), out, strict=True):
                 names = ["+".join(c) for c in cands]
@@ -303,6 +310,8 @@ def selection_report(reps: int, weighting: str, lengths) -> list[str]:
 
 
 _SEL_ROWS: list = []
+SEL_BLOCK = 25
+"""Replications per compiled batch of the selection study (block i draws from fold_in(key, i))."""
 
 
 def main(argv=None) -> str:
