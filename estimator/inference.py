@@ -47,7 +47,7 @@ from .covariance import model_wv_covariance
 from .gmwm import GMWMFit, _finish, _fit_core, whitening
 from .layout import Layout, layout_of
 from .robust import biweight_tuning
-from .wavelet_variance import WaveletVariance, _wv_core, ci_factors
+from .wavelet_variance import _wv_core, wv_from_nu
 
 jax.config.update("jax_enable_x64", True)
 
@@ -355,19 +355,6 @@ def refit_wv(nu_star, tau, layout: Layout, weighting: str, n: int, eff: float, n
     if size >= nu_star.shape[0]:
         return jax.vmap(one)(nu_star)
     return jax.lax.map(one, nu_star, batch_size=size)
-
-
-def wv_from_nu(nu2: Float[Array, " J"], n: int, robust: bool, eff: float) -> WaveletVariance:
-    """A :class:`WaveletVariance` around given values ``nu2`` (a simulated replication), with
-    the eta3 chi-square intervals of ``wavelet_variance`` (traceable)."""
-    levels = nu2.shape[-1]
-    scales = 2.0 ** jnp.arange(1, levels + 1)
-    n_coef = n - 2 ** jnp.arange(1, levels + 1) + 1
-    low, high = ci_factors(n, levels, eff)
-    return WaveletVariance(
-        scales=scales, nu2=nu2, ci_low=low * nu2, ci_high=high * nu2,
-        n_coef=n_coef, cov=None, n=n, robust=robust, eff=eff,
-    )
 
 
 def fits_of_wv(nu_star, layout: Layout, freq, weighting: str, n: int, robust: bool, eff: float,

@@ -309,27 +309,32 @@ def _ci_factors(n: int, levels: int, eff: float) -> tuple[Array, Array]:
         return eta / chi2_ppf(0.975, eta), eta / chi2_ppf(0.025, eta)
 
 
+def wv_from_nu(nu2: Float[Array, " J"], n: int, robust: bool, eff: float, cov: Array | None = None) -> WaveletVariance:
+    """A :class:`WaveletVariance` around given values ``nu2`` of a series of N = ``n`` samples (an
+    estimate, or a simulated replication), with the eta3 chi-square intervals (traceable)."""
+    levels = nu2.shape[-1]
+    low, high = ci_factors(n, levels, eff)
+    return WaveletVariance(
+        scales=2.0 ** jnp.arange(1, levels + 1),
+        nu2=nu2,
+        ci_low=low * nu2,
+        ci_high=high * nu2,
+        n_coef=n - 2 ** jnp.arange(1, levels + 1) + 1,
+        cov=cov,
+        n=n,
+        robust=robust,
+        eff=eff,
+    )
+
+
 def _assemble(x: Array, levels: int, robust: bool, c: Array, delivered: float, cov: bool, dtype) -> WaveletVariance:
     """The traceable part of :func:`wavelet_variance` (usable under ``jit`` and ``vmap``)."""
     n = x.shape[0]
     nu2 = _wv_core(x, levels, robust, c, dtype)
-    scales = 2.0 ** jnp.arange(1, levels + 1)
-    n_coef = n - 2 ** jnp.arange(1, levels + 1) + 1
-    low, high = ci_factors(n, levels, delivered)
-    ci_low, ci_high = low * nu2, high * nu2
     covariance = None
     if cov:
+        n_coef = n - 2 ** jnp.arange(1, levels + 1) + 1
         c_mat = _gaussian_cov_core(x, levels)
         overlap = 1.0 / jnp.maximum(n_coef[:, None], n_coef[None, :])
         covariance = 2.0 * c_mat * overlap / delivered
-    return WaveletVariance(
-        scales=scales,
-        nu2=nu2,
-        ci_low=ci_low,
-        ci_high=ci_high,
-        n_coef=n_coef,
-        cov=covariance,
-        n=n,
-        robust=robust,
-        eff=delivered,
-    )
+    return wv_from_nu(nu2, n, robust, delivered, covariance)
