@@ -53,9 +53,6 @@ WEIGHTINGS = ("diag", "full")
 STATIONARY_TOL = 1e-8
 """A fit counts as converged when a Gauss-Newton step would lower its objective by less than this
 (relative to 1 + objective), or when Levenberg-Marquardt met its own tolerance."""
-REJECTION_STREAK = 10
-"""Levenberg-Marquardt also stops after this many consecutive rejected steps (its trust region
-then shrunk by 4^10 ~ 1e6): see :class:`_LevenbergMarquardt`."""
 BOUNDARY_SHARE = 1e-6
 """A component whose share of the fitted WV is below this at every scale is at its boundary
 (amplitude zero): the data do not support it."""
@@ -69,22 +66,6 @@ def whitening(cov: Float[Array, "J J"], weighting: str) -> Float[Array, "J J"]:
     op = lx.MatrixLinearOperator(chol, lx.lower_triangular_tag)
     solve = lambda e: lx.linear_solve(op, e, lx.Triangular(), throw=False).value  # noqa: E731
     return jax.vmap(solve, out_axes=1)(jnp.eye(cov.shape[0]))
-
-
-class _LevenbergMarquardt(optx.LevenbergMarquardt):
-    """Optimistix's Levenberg-Marquardt, stopped also after ``REJECTION_STREAK`` consecutive
-    rejected steps.
-
-    Its own test stops only on an accepted small step. At an exact optimum every trial step is
-    rounding noise and is rejected, so such a solve ran on to ``max_steps``; in a vmapped batch
-    every lane then paid for the slowest one (the best starts converged in 10-15 steps, the batch
-    ran 64). A streak of rejections is not reported as convergence: ``converged`` comes from
-    the stationarity test in ``_fit_core``.
-    """
-
-    def terminate(self, fn, y, args, options, state, tags):
-        done, result = super().terminate(fn, y, args, options, state, tags)
-        return done | (state.num_steps_since_acceptance >= REJECTION_STREAK), result
 
 
 def _residual(u, args):
@@ -145,7 +126,7 @@ def _fit_core(
     masks, lv_idx, lv_sub = _level_tables(k)
     owner = jnp.asarray([c for c, (a, b) in enumerate(layout.slices) for _ in range(a, b)])
     grid_u, _, template = grid_starts(layout, nu_hat, whiten, tau, n_starts)
-    solver = _LevenbergMarquardt(rtol=rtol, atol=rtol)
+    solver = optx.LevenbergMarquardt(rtol=rtol, atol=rtol)
     # Amplitudes may not fall below 1e-6 of the start's floor (a share of ~1e-16 of the WV): a
     # component the data do not support then stops there, with a zero gradient, instead of
     # walking towards zero one LM step at a time and holding up the whole vmapped batch.
@@ -161,9 +142,7 @@ def _fit_core(
             _residual, solver, u0, args=(layout, nu_hat, whiten, tau, mask, lower), max_steps=max_steps, throw=False
         )
         u = layout.clamp(jnp.maximum(sol.value, lower))
-        # LM's own success: its Cauchy test met (not a stop on a streak of rejected steps)
-        own = (sol.result == optx.RESULTS.successful) & sol.state.terminate
-        return u, objective(u, mask), own, sol.stats["num_steps"]
+        return u, objective(u, mask), sol.result == optx.RESULTS.successful, sol.stats["num_steps"]
 
     def stationary(u, mask):
         # First-order optimality, affine-invariant: a full Gauss-Newton step (the projection of
