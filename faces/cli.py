@@ -42,16 +42,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from faces.checks import precheck
+    from faces.errors import run_guarded
+
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    try:
+
+    def work() -> int:
+        precheck(args, argv)  # every check that needs no JAX work, before the work
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError) as err:
-        print(f"gmwm: error: {err}", file=sys.stderr)
-        return 2
+
+    # one boundary: expected failures are one line and exit 2, Ctrl-C 130, SIGTERM 143 (faces/errors.py)
+    return run_guarded(work)
 
 
 if __name__ == "__main__":

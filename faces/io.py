@@ -19,14 +19,19 @@ SEPARATORS = {"comma": ",", "semicolon": ";", "tab": "\t", "whitespace": None}
 def add_input_arguments(p) -> None:
     """The recording arguments every file subcommand takes: FILE, --column, --sep, --no-header."""
     p.add_argument("file")
-    p.add_argument("--column", default=None, help="header name or 0-based index (default: first)")
+    p.add_argument("--column", default=None,
+                   help="header name or 0-based index (default: the only column, else the first that is not a "
+                        "time stamp: t, time, timestamp or a constant step)")
     p.add_argument("--sep", default="comma", choices=list(SEPARATORS))
     p.add_argument("--no-header", action="store_true", help="the file has no header row")
 
 
 def read_input(args) -> list[float]:
-    """The column chosen by :func:`add_input_arguments`' options."""
-    return read_column(args.file, args.column, sep=SEPARATORS[args.sep], header=not args.no_header)
+    """The column chosen by :func:`add_input_arguments`' options (no ``--column``: the rule of
+    :mod:`faces.columns`), checked by :func:`faces.checks.read_checked`."""
+    from faces.checks import read_checked
+
+    return read_checked(args)
 
 
 def _open_text(path: Path):

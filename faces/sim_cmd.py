@@ -48,6 +48,9 @@ def add_parsers(sub) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="dataset folder (created)")
     p.add_argument("--format", default="auto", help="csv, npz or csv,npz (auto: csv up to 2e6 samples, else npz)")
     p.add_argument("--clean", action="store_true", help="also write the noise-free signal")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing dataset in --out whole (its files are removed; the folder is swapped "
+                        "in one step once the new dataset is complete)")
     p.add_argument("--latency", type=float, default=0.0, help="IMU output delay in s (MuJoCo sensor delay; dynamic scenes)")
     p.add_argument(
         "--hold", type=float, default=0.0, help="sample-and-hold period in s (MuJoCo sensor interval; dynamic scenes)"
@@ -64,6 +67,7 @@ def add_parsers(sub) -> None:
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--duration", type=float, default=None, help="override the grade's duration (s)")
     d.add_argument("--format", default="auto", help="csv, npz or csv,npz (auto: csv up to 2e6 samples, else npz)")
+    d.add_argument("--force", action="store_true", help="replace an existing dataset in --out whole")
     d.set_defaults(func=run_datasets_generate)
 
 
@@ -80,7 +84,8 @@ def run_scenes(args: argparse.Namespace) -> int:
 
 
 def _simulate(
-    out: Path, scene: str, imu, freq, duration, n, seed: int, fmt: str, clean: bool, latency: float = 0.0, hold: float = 0.0
+    out: Path, scene: str, imu, freq, duration, n, seed: int, fmt: str, clean: bool, latency: float = 0.0, hold: float = 0.0,
+    force: bool = False,
 ) -> int:
     from sim.dataset import generate, samples_for
     from sim.imu_spec import load_spec
@@ -100,9 +105,12 @@ def _simulate(
     formats = _formats(fmt, n)
     loaded = load_scene(scene, latency=latency, hold=hold)
     loaded.substeps(freq)  # a timestep that does not divide the IMU period fails before anything runs
-    truth = generate(
-        out, scene=loaded, imu=spec, freq=freq, n=n, seed=seed, formats=formats, clean=clean, progress=n >= 200_000
-    )
+    from sim.files import staged_dir
+
+    with staged_dir(out, replace=force) as tmp:  # the folder is the old dataset or the new one, never a mix
+        truth = generate(
+            tmp, scene=loaded, imu=spec, freq=freq, n=n, seed=seed, formats=formats, clean=clean, progress=n >= 200_000
+        )
     sc = truth["scene"]
     print(
         f"{sc['name']} ({sc['motion']}, {sc['path']} path) with IMU {spec.name!r}: {n} samples at {freq:g} Hz "
@@ -115,7 +123,8 @@ def _simulate(
 
 def run_simulate(args: argparse.Namespace) -> int:
     return _simulate(
-        Path(args.out), args.scene, args.imu, args.freq, args.duration, args.n, args.seed, args.format, args.clean
+        Path(args.out), args.scene, args.imu, args.freq, args.duration, args.n, args.seed, args.format, args.clean,
+        args.latency, args.hold, force=args.force,
     )
 
 
@@ -139,4 +148,5 @@ def run_datasets_generate(args: argparse.Namespace) -> int:
     if args.name not in library_grades():
         raise ValueError(f"unknown dataset {args.name!r}; the library has {', '.join(library_grades())}")
     out = Path(args.out) if args.out else Path("datasets") / args.name
-    return _simulate(out, "static_bench", args.name, None, args.duration, None, args.seed, args.format, False)
+    return _simulate(out, "static_bench", args.name, None, args.duration, None, args.seed, args.format, False,
+                     force=args.force)

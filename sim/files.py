@@ -58,3 +58,76 @@ def read_config(path: Path):
         return yaml.safe_load(text)
     except Exception as err:
         raise ValueError(f"{path}: not valid {path.suffix[1:].upper()}: {err}") from err
+
+
+RENAME_EXCHANGE = 2
+"""``renameat2`` flag (Linux >= 3.15): swap two paths in one atomic step."""
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap ``a`` and ``b`` atomically (Linux ``renameat2(RENAME_EXCHANGE)``); False where the
+    system or the file system cannot, and the caller falls back to two renames."""
+    import ctypes
+    import ctypes.util
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd = -100
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    return fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), RENAME_EXCHANGE) == 0
+
+
+@contextlib.contextmanager
+def staged_dir(path: str | Path, *, replace: bool = False) -> Iterator[Path]:
+    """``with staged_dir(out) as tmp: write everything into tmp`` makes ``out`` complete or absent.
+
+    The block writes into a new hidden sibling folder (same file system); when it completes, the
+    folder is renamed to ``path``. An existing non-empty ``path`` is replaced only with
+    ``replace=True``, whole: the two folders are swapped atomically (``renameat2``; elsewhere two
+    renames, with a moment where ``path`` is absent, never mixed), then the old one is removed, so
+    no file of the old folder survives beside the new ones. If the block fails or is interrupted
+    (``KeyboardInterrupt``, or SIGTERM made an exception by :mod:`faces.errors`), the temporary
+    folder is removed and ``path`` is left as it was.
+    """
+    import shutil
+
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise FileExistsError(17, "exists and is not a folder", str(path))
+    if path.is_dir() and any(path.iterdir()) and not replace:
+        raise FileExistsError(17, "exists and is not empty (pass replace=True to replace it)", str(path))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
+    old: Path | None = None
+    try:
+        yield tmp
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp creates 0700
+        if not path.exists():
+            os.rename(tmp, path)
+        elif _exchange(tmp, path):
+            old = tmp  # tmp now holds the old folder
+        else:
+            old = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".old"))
+            os.rmdir(old)
+            os.rename(path, old)
+            try:
+                os.rename(tmp, path)
+            except BaseException:
+                os.rename(old, path)  # put the old one back
+                old = None
+                raise
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    if old is not None:
+        try:
+            shutil.rmtree(old, ignore_errors=True)
+        except BaseException:  # a signal while removing the old folder: finish, then stop
+            shutil.rmtree(old, ignore_errors=True)
+            raise
