@@ -20,7 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
-    run = sub.add_parser("run", help="the main job on the embedded default IMU")
+    run = sub.add_parser("run", help="the main job on the embedded default IMU (gmwm simulate --imu default)")
     run.add_argument("--n", type=int, default=2**20, help="samples to simulate per channel (default 2^20)")
     run.add_argument("--seed", type=int, default=0)
     run.set_defaults(func=_cmd_run)

@@ -69,6 +69,8 @@ def message(err: BaseException) -> str:
             PermissionError: "permission denied",
         }
         reason = next((v for k, v in what.items() if isinstance(err, k)), err.strerror or str(err))
+        if isinstance(err, PermissionError) and (err.strerror or "").startswith("permission denied ("):
+            reason = err.strerror  # our own checks say which option and why
         if err.filename is not None:
             target = f"{err.filename}" + (f" -> {err.filename2}" if err.filename2 else "")
             return f"{target}: {reason}"

@@ -38,7 +38,8 @@ def add_parsers(sub) -> None:
         "--imu",
         default=None,
         metavar="SPEC",
-        help="IMU noise: a .json/.yaml specification or a library grade (default industrial-mems)",
+        help="IMU noise: a .json/.yaml specification, a library grade (gmwm datasets list; the default is the "
+        "industrial-mems grade) or 'default', the embedded default IMU of gmwm run (200 Hz)",
     )
     p.add_argument("--freq", type=float, default=None, help="IMU sampling frequency in Hz (default: the spec's)")
     length = p.add_mutually_exclusive_group()

@@ -21,6 +21,7 @@ import jax
 import numpy as np
 from tqdm.auto import tqdm
 
+from .conventions import CONVENTIONS
 from .files import open_atomic, write_atomic
 from .imu_spec import CHANNELS, IMUSpec, load_spec
 from .noise import draw_noise
@@ -143,6 +144,7 @@ def generate(
         "seed": seed,
         "rng": "jax.random.key(seed) (threefry2x32); IMU i channel c: fold_in(fold_in(key, i), c)",
         "channels": spec.truth(freq),
+        "conventions": CONVENTIONS,
         "files": files,
         "versions": versions(),
     }

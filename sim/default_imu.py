@@ -10,6 +10,9 @@ from __future__ import annotations
 DEFAULT_FREQ = 200.0
 """Sampling frequency of the default IMU (Hz)."""
 
+DEFAULT_N = 2**20
+"""Samples per channel of ``gmwm run`` and of ``gmwm simulate --imu default`` (5242.88 s at 200 Hz)."""
+
 GYRO_MODEL = "WN+QN+GM+RW"
 GYRO_KF = (
     {"sqrt_q": 4.4e-5},  # WN, rad/s/sqrt(Hz)  (0.15 deg/sqrt(h))
@@ -41,6 +44,7 @@ def default_spec():
             "name": "default",
             "title": "embedded default MEMS IMU",
             "freq": DEFAULT_FREQ,
+            "duration": DEFAULT_N / DEFAULT_FREQ,
             "gyro": block(GYRO_MODEL, GYRO_KF, GYRO_UNIT),
             "accel": block(ACCEL_MODEL, ACCEL_KF, ACCEL_UNIT),
         },

@@ -24,11 +24,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from .conventions import components
 from .files import read_config
 from .imu_models import PROCESSES, NoiseModel
 
 LIBRARY_DIR = Path(__file__).resolve().parent / "library"
 DEFAULT_GRADE = "industrial-mems"
+"""What ``gmwm simulate`` draws when no ``--imu`` is given (a library grade, 100 Hz, 2 h)."""
+DEFAULT_IMU = "default"
+"""``--imu default``: the embedded default IMU of ``gmwm run`` (sim/default_imu.py, 200 Hz)."""
 AXES = ("x", "y", "z")
 CHANNELS = tuple(f"{s}_{a}" for s in ("gyro", "accel") for a in AXES)
 UNITS = {"gyro": "rad/s", "accel": "m/s^2"}
@@ -94,6 +98,7 @@ class IMUSpec:
                 "discrete": [{"kind": comp.kind, **d} for comp, d in zip(model.components, discrete, strict=True)]
                 if model is not None
                 else [],
+                "components": components(model, c.active_terms(), c.unit),  # the layout of gmwm fit --json
             }
         return out
 
@@ -179,17 +184,21 @@ def library_grades() -> list[str]:
 
 
 def load_spec(spec: str | Path | None = None) -> IMUSpec:
-    """A specification from a JSON/YAML file, or a library grade by name (default: the
-    industrial-MEMS grade)."""
+    """A specification from a JSON/YAML file, a library grade by name (default: the
+    industrial-MEMS grade), or ``"default"``: the embedded default IMU of ``gmwm run``."""
     if spec is None:
         spec = DEFAULT_GRADE
+    if str(spec) == DEFAULT_IMU:  # the embedded default IMU of gmwm run (sim/default_imu.py)
+        from .default_imu import default_spec
+
+        return default_spec()
     path = Path(spec)
     if path.suffix.lower() not in (".json", ".yaml", ".yml"):
         lib = LIBRARY_DIR / f"{spec}.json"
         if not lib.is_file():
             raise ValueError(
-                f"unknown IMU {str(spec)!r}: neither a .json/.yaml file nor a library grade "
-                f"({', '.join(library_grades()) or 'none installed'})"
+                f"unknown IMU {str(spec)!r}: neither a .json/.yaml file, 'default' (the embedded IMU of gmwm run) "
+                f"nor a library grade ({', '.join(library_grades()) or 'none installed'})"
             )
         return spec_from_dict(json.loads(lib.read_text()), origin=f"library:{spec}")
     if not path.is_file():
