@@ -42,17 +42,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from faces.checks import precheck
     from faces.errors import run_guarded
 
-    parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
 
     def work() -> int:
+        from faces.checks import precheck
+
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 0
         precheck(args, argv)  # every check that needs no JAX work, before the work
         return int(args.func(args) or 0)
 
