@@ -37,7 +37,7 @@ def test_wv_json(tmp_path, capsys):
     assert out["n"] == 256 and len(out["levels"]) == 7
     assert out["levels"][0]["tau_s"] == pytest.approx(0.02)
     assert main(["wv", str(f), "--freq", "0"]) == 2
-    assert "--freq must be > 0 Hz, got 0.0" in capsys.readouterr().err
+    assert "--freq must be a finite frequency > 0 Hz, got 0.0" in capsys.readouterr().err
 
 
 def _series_file(tmp_path, n=4096):
