@@ -41,20 +41,41 @@ class Source:
     units: dict[str, str] = field(default_factory=dict)  # per column, when known (library/dataset folders)
     display_name: str | None = None  # what error messages call the file (an upload's own name, not its temp path)
 
-    def read(self, column: str) -> list[float]:
-        """One column as floats; ``ValueError`` names the row of a bad cell (and the file by its display name)."""
+    def read(self, column: str, *, check: bool = False) -> list[float]:
+        """One column as floats; ``ValueError`` names the row of a bad cell (and the file by its display name).
+        ``check``: also refuse what no noise model fits, as ``gmwm fit`` does (fewer than 4 values, a
+        constant column), before any work."""
+        from faces.checks import check_values, sep_hint
+
         try:
-            return read_column(self.path, column, sep=SEPARATORS[self.sep], header=self.header)
+            values = read_column(self.path, column, sep=SEPARATORS[self.sep], header=self.header)
+            if check:
+                check_values(self.path, column, values)  # the checks of gmwm fit: >= 4 values, not constant
+            return values
+        except UnicodeDecodeError:
+            raise ValueError(self._clean(f"{self.path}: not a text file (it is not UTF-8)")) from None
         except ValueError as err:
-            raise ValueError(self._clean(str(err))) from None
+            text = str(err)
+            if "is not a number" in text:
+                text += sep_hint(self.path, SEPARATORS[self.sep]).replace("pass --sep", "choose the separator")
+            raise ValueError(self._clean(text)) from None
 
     def _clean(self, msg: str) -> str:
         return msg.replace(str(self.path), self.display_name) if self.display_name else msg
 
     def default_column(self) -> str | None:
-        """The first data column: a dataset's ``t`` column is time, not a signal."""
-        cols = [c for c in self.columns if c != "t"]
-        return cols[0] if cols else (self.columns[0] if self.columns else None)
+        """The first column that is not a time stamp, by the rule of ``gmwm fit`` (faces/columns.py:
+        named t/time/timestamp or increasing by a constant step); the first column when all are."""
+        from faces.columns import PEEK_ROWS, choose
+
+        if len(self.columns) <= 1:
+            return self.columns[0] if self.columns else None
+        try:
+            names, rows = source_preview(self, PEEK_ROWS)
+            return self.columns[choose(names, rows)[0]]
+        except (ValueError, OSError, IndexError):
+            cols = [c for c in self.columns if c != "t"]
+            return cols[0] if cols else self.columns[0]
 
 
 def library_dir() -> Path:
@@ -124,7 +145,9 @@ def open_folder(folder: str | Path, label: str | None = None) -> Source:
     folder = Path(folder).expanduser()
     truth_path = folder / "truth.json"
     if not folder.is_dir():
-        raise ValueError(f"{folder} is not a folder")
+        raise ValueError(f"{folder} is not a folder" + (" (it is a file)" if folder.exists() else ""))
+    if not os.access(folder, os.R_OK | os.X_OK):
+        raise ValueError(f"{folder}: permission denied (cannot read the folder)")
     freq = None
     files: list[str] = []
     if truth_path.exists():
@@ -140,6 +163,13 @@ def open_folder(folder: str | Path, label: str | None = None) -> Source:
     if not files:
         raise ValueError(f"{folder}: no .csv or .npz data file")
     path = folder / files[0]
+    from faces.checks import check_input_file
+    from faces.errors import message
+
+    try:
+        check_input_file(path)  # missing, a folder, unreadable or binary: the message of gmwm fit
+    except OSError as err:
+        raise ValueError(message(err)) from None
     if path.suffix == ".npz":
         import numpy as np
 
@@ -163,6 +193,8 @@ def open_upload(path: str | Path, name: str, sep: str, header: bool) -> Source:
     if sep not in SEPARATORS:
         raise ValueError(f"unknown separator {sep!r}; expected one of {', '.join(SEPARATORS)}")
     src = Source(f"upload: {name}", Path(path), sep=sep, header=header, display_name=name)
+    if Path(path).is_dir():
+        raise ValueError(f"{name} is a folder; expected a CSV/text file")
     try:
         src.columns = preview(path, sep, header)[0]
     except ValueError as err:

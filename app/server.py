@@ -230,7 +230,7 @@ def server(input, output, session):
         if col not in src.columns:
             return None, ("info", "Choose a sensor channel.")
         try:
-            return src.read(col), None
+            return src.read(col, check=True), None  # the checks of gmwm fit (faces/checks.py)
         except Exception as err:  # noqa: BLE001
             return None, ("danger", _error_text(err))
 

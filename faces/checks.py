@@ -330,15 +330,20 @@ def read_checked(args: argparse.Namespace) -> list[float]:
         if "is not a number" in text or "is missing" in text or "no column" in text:
             text += sep_hint(path, sep)
         raise ValueError(text) from None
-    label = args.column if args.column is not None else 0
+    check_values(path, args.column if args.column is not None else 0, values)
+    return values
+
+
+def check_values(path, column, values: list[float]) -> None:
+    """Refuse fewer than :data:`MIN_SAMPLES` values and a constant series (its wavelet variance is zero
+    at every scale: no noise model, and no WIC, describes it)."""
     if len(values) < MIN_SAMPLES:
         raise ValueError(
-            f"{path}: column {label!r} has {len(values)} value(s); at least {MIN_SAMPLES} are needed for one Haar scale"
+            f"{path}: column {column!r} has {len(values)} value(s); at least {MIN_SAMPLES} are needed for one Haar scale"
         )
     lo, hi = min(values), max(values)
     if lo == hi:
         raise ValueError(
-            f"{path}: column {label!r} is constant (every value is {lo!r}): its wavelet variance is "
+            f"{path}: column {column!r} is constant (every value is {lo!r}): its wavelet variance is "
             "zero at every scale, so there is no noise to model"
         )
-    return values

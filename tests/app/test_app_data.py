@@ -101,3 +101,65 @@ def test_tables_and_downloads():
     assert (nd, rw) == (0.001, 3e-5) and "GM term with tau = 50 s" in how
     assert results.sensor_of("gyro_x") == "gyroscope" and results.sensor_of("acc_y") == "accelerometer"
     assert results.sensor_of("col3") is None
+
+
+GOOD_ROWS = "".join(f"{k / 100:.2f},{((k * 7919) % 13 - 6) / 10}\n" for k in range(64))
+UPLOADS = [  # (file text or bytes, separator, header, column, message): the bad inputs of gmwm fit (issue 20)
+    ("", "comma", True, "0", "empty"),
+    ("t,gyro\n", "comma", True, "gyro", "no data rows"),
+    ("gyro\n0.1\nnan\n0.2\n0.3\n", "comma", True, "gyro", "row 3, column 'gyro': 'nan' is not finite"),
+    ("gyro\n0.1\n0.2\ninf\n0.3\n", "comma", True, "gyro", "row 4, column 'gyro': 'inf' is not finite"),
+    ("gyro\n0.1\nabc\n0.2\n0.3\n", "comma", True, "gyro", "row 3, column 'gyro': 'abc' is not a number"),
+    ("gyro\n0.1\n0.2\n0.3\n", "comma", True, "gyro", "column 'gyro' has 3 value(s); at least 4"),
+    ("gyro\n" + "2.5\n" * 20, "comma", True, "gyro", "column 'gyro' is constant (every value is 2.5)"),
+    ("t;gyro\n0;0.1257\n1;0.3\n2;0.1\n3;0.2\n", "comma", True, "t;gyro",
+     "'0;0.1257' is not a number (the file looks semicolon-separated: choose the separator semicolon)"),
+    (b"\x89PNG\r\n\x1a\n\xff\x00", "comma", True, "0", "not a text file"),
+]
+
+
+@pytest.mark.parametrize("text, sep, header, column, message", UPLOADS, ids=[u[-1][:24] for u in UPLOADS])
+def test_upload_bad_inputs_name_the_upload(tmp_path, text, sep, header, column, message):
+    f = tmp_path / "0.csv"
+    f.write_bytes(text if isinstance(text, bytes) else text.encode())
+    with pytest.raises(ValueError) as err:
+        data.open_upload(f, "mine.csv", sep, header).read(column, check=True)
+    assert str(err.value).startswith("mine.csv") and message in str(err.value)
+    assert "\n" not in str(err.value) and str(tmp_path) not in str(err.value)
+    with pytest.raises(ValueError, match="mine.csv is a folder"):
+        data.open_upload(tmp_path, "mine.csv", "comma", True)
+
+
+def test_folder_bad_inputs(tmp_path):
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(ValueError, match=r"afile is not a folder \(it is a file\)"):
+        data.open_folder(tmp_path / "afile")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(ValueError, match="no .csv or .npz data file"):
+        data.open_folder(empty)
+    odd = tmp_path / "odd"
+    (odd / "imu.csv").mkdir(parents=True)  # a folder where the data file should be
+    (odd / "truth.json").write_text(json.dumps({"freq": 100.0, "files": ["imu.csv"]}))
+    with pytest.raises(ValueError, match="imu.csv is a folder"):
+        data.open_folder(odd)
+    binary = tmp_path / "bin"
+    binary.mkdir()
+    (binary / "imu.csv").write_bytes(b"\x00\x01\x02")
+    with pytest.raises(ValueError, match="imu.csv is a binary file"):
+        data.open_folder(binary)
+    bad_truth = tmp_path / "bad"
+    bad_truth.mkdir()
+    (bad_truth / "truth.json").write_text("{not json")
+    with pytest.raises(ValueError, match="not a readable truth.json"):
+        data.open_folder(bad_truth)
+
+
+def test_default_column_is_never_a_time_stamp(tmp_path):
+    f = tmp_path / "0.csv"
+    f.write_text("sample,time_s,gyro\n" + "".join(f"{k},{k / 50},{(k * 37) % 11 - 5}\n" for k in range(40)))
+    src = data.open_upload(f, "mine.csv", "comma", True)
+    assert src.default_column() == "gyro"  # 'sample' and 'time_s' increase by a constant step
+    g = tmp_path / "1.csv"
+    g.write_text("".join(f"{k} {(k * 37) % 11 - 5}\n" for k in range(40)))
+    assert data.open_upload(g, "g.txt", "whitespace", False).default_column() == "1"
