@@ -151,6 +151,19 @@ def test_upload_text_cell_reports_its_row(page, tmp_path):
     page.wait_for_selector("#data-error", state="detached")
 
 
+@pytest.mark.parametrize("name, text, sep, message", [
+    ("const.csv", "gyro,accel\n" + "0.5,9.8\n0.5,9.7\n0.5,9.9\n0.5,9.8\n", "comma", "is constant (every value is 0.5)"),
+    ("three.csv", "gyro\n0.1\n0.2\n0.3\n", "comma", "has 3 value(s); at least 4"),
+    ("semi.csv", "t;gyro\n0;0.1257\n1;0.3\n2;0.1\n3;0.2\n", "comma", "choose the separator semicolon"),
+])
+def test_upload_bad_input_is_a_message(page, tmp_path, name, text, sep, message):
+    """The checks of gmwm fit behind the upload (issue 20): the message names the upload, no traceback."""
+    _choose_upload(page, tmp_path, name, text, sep, True)
+    msg = page.wait_for_selector("#data-error").inner_text()
+    assert name in msg and message in msg
+    assert "Traceback" not in page.content()
+
+
 def test_dataset_folder_fills_frequency_and_channels(page, tmp_path):
     folder = tmp_path / "rec"
     folder.mkdir()
