@@ -26,6 +26,9 @@ SIM_BYTES_PER_SAMPLE = 8 * 32
 draw and its intermediates (about 3 x 6), the host copy (6) and the time stamps (1), rounded up."""
 RUN_BYTES_PER_SAMPLE = 8 * 40
 """Memory of ``gmwm run`` per sample: the signals, the six noise channels and the wavelet transforms."""
+READ_BYTES_PER_VALUE = 8 * 8
+"""Memory per value read, a lower bound: a Python float in a list (32 bytes), its float64 copy on the
+device (8) and the wavelet variance's work (about 3 x 8)."""
 CSV_BYTES_PER_VALUE = 25
 """Disk per CSV cell written with ``%.17g`` (up to 24 characters and a separator)."""
 
@@ -313,6 +316,7 @@ def read_checked(args: argparse.Namespace) -> list[float]:
     from faces.io import SEPARATORS, read_column
 
     path = check_input_file(args.file)
+    check_read_memory(path)
     sep, header = SEPARATORS[args.sep], not args.no_header
     if args.column is None:
         try:
@@ -332,6 +336,20 @@ def read_checked(args: argparse.Namespace) -> list[float]:
         raise ValueError(text) from None
     check_values(path, args.column if args.column is not None else 0, values)
     return values
+
+
+def check_read_memory(path: Path) -> None:
+    """A text recording's size against the available memory, before it is read: its lines are
+    counted from the average length of the first :data:`SNIFF_BYTES` (a ``.gz`` or ``.npz`` is not
+    estimated), at :data:`READ_BYTES_PER_VALUE` each."""
+    if path.suffix in (".gz", ".npz"):
+        return
+    size = path.stat().st_size
+    with open(path, "rb") as fh:
+        head = fh.read(SNIFF_BYTES)
+    lines = max(1, head.count(b"\n"))
+    rows = size * lines / max(1, len(head))
+    check_memory(f"reading {path} (about {rows:,.0f} rows)", rows * READ_BYTES_PER_VALUE)
 
 
 def check_values(path, column, values: list[float]) -> None:

@@ -207,3 +207,12 @@ def test_imu_default_is_the_embedded_default_imu():
     assert spec.duration * spec.freq == default_imu.DEFAULT_N  # the length of gmwm run
     assert spec.channel("gyro_x").model == default_imu.GYRO_MODEL
     assert load_spec(None).name == "industrial-mems"  # gmwm simulate with no --imu: the library grade
+
+
+def test_a_recording_too_large_for_memory_is_refused_before_reading(box, capsys, monkeypatch):
+    import faces.checks
+
+    monkeypatch.setattr(faces.checks, "available_memory", lambda: 4096)  # 4 KiB: 64 rows at 64 bytes do not fit
+    assert main(["wv", "good.csv"]) == 2
+    err = capsys.readouterr().err
+    assert "gmwm: error: reading good.csv (about 65 rows) needs at least" in err and "is available" in err
