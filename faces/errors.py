@@ -97,6 +97,12 @@ def run_guarded(func: Callable[[], int]) -> int:
     except EXPECTED as err:
         print(f"gmwm: error: {message(err)}", file=sys.stderr)
         return EXIT_USAGE
+    except RuntimeError as err:  # XLA's out-of-memory (jaxlib's XlaRuntimeError) is a size, not a bug
+        if "RESOURCE_EXHAUSTED" not in str(err):
+            raise
+        first = one_line(str(err)).split("; ")[0]
+        print(f"gmwm: error: out of memory on the device ({first}); ask for fewer samples", file=sys.stderr)
+        return EXIT_USAGE
 
 
 def warn(text: str) -> None:

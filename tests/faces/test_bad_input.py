@@ -186,6 +186,17 @@ def test_os_errors_become_one_line(capsys):
     assert run_guarded(interrupted) == 130
     assert capsys.readouterr().err == "gmwm: interrupted\n"
 
+    def device_oom():
+        raise RuntimeError("RESOURCE_EXHAUSTED: Out of memory while trying to allocate 745.06GiB.\nmore")
+
+    def bug():
+        raise RuntimeError("a bug")
+
+    assert run_guarded(device_oom) == 2
+    assert capsys.readouterr().err.startswith("gmwm: error: out of memory on the device (RESOURCE_EXHAUSTED: Out")
+    with pytest.raises(RuntimeError, match="a bug"):  # a bug keeps its traceback
+        run_guarded(bug)
+
 
 def test_warnings_for_options_that_do_nothing(box, capsys):
     # the warning comes before the work; the run then fails on its bad file (no JAX work needed)
