@@ -24,6 +24,8 @@ MIN_SAMPLES = 4
 SIM_BYTES_PER_SAMPLE = 8 * 32
 """Memory of ``gmwm simulate`` per sample and IMU, a lower bound: float64 true signals (6), the noise
 draw and its intermediates (about 3 x 6), the host copy (6) and the time stamps (1), rounded up."""
+RUN_MIN_SAMPLES = 64
+"""``gmwm run`` fits the gyro's WN+QN+GM+RW, five parameters: it needs J = floor(log2 N) - 1 >= 5 scales."""
 RUN_BYTES_PER_SAMPLE = 8 * 40
 """Memory of ``gmwm run`` per sample: the signals, the six noise channels and the wavelet transforms."""
 READ_BYTES_PER_VALUE = 8 * 8
@@ -275,8 +277,8 @@ def precheck(args: argparse.Namespace, argv: list[str]) -> None:
         if args.reps < 1:
             raise ValueError(f"--reps must be a number of replications >= 1, got {args.reps}")
     elif cmd == "run":
-        if args.n < 2**MIN_SAMPLES:
-            raise ValueError(f"--n must be at least {2**MIN_SAMPLES} samples, got {args.n}")
+        if args.n < RUN_MIN_SAMPLES:
+            raise ValueError(f"--n must be at least {RUN_MIN_SAMPLES} samples, got {args.n}")
         if args.seed < 0:
             raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
         check_memory(f"gmwm run --n {args.n}", float(args.n) * RUN_BYTES_PER_SAMPLE)

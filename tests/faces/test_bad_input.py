@@ -117,7 +117,7 @@ CASES = (
         (["bench", "--out-md", "p.md", "--out-png", "folder"], "--out-png folder is a folder"),
         (["bench", "--reps", "0", "--out-md", "p.md"], "--reps must be a number of replications >= 1, got 0"),
         (["bench", "--lengths", "3", "--out-md", "p.md"], "--lengths"),
-        (["run", "--n", "3"], "--n must be at least 16 samples, got 3"),
+        (["run", "--n", "3"], "--n must be at least 64 samples, got 3"),
         (["run", "--seed", "-2"], "--seed must be a non-negative integer, got -2"),
         (["run", "--n", str(10**13)], "needs at least"),
     ]
