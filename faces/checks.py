@@ -320,7 +320,8 @@ def read_checked(args: argparse.Namespace) -> list[float]:
     path = check_input_file(args.file)
     check_read_memory(path)
     sep, header = SEPARATORS[args.sep], not args.no_header
-    if args.column is None:
+    chosen = args.column is None
+    if chosen:
         try:
             args.column, msg = default_column(path, sep, header)
         except UnicodeDecodeError:
@@ -337,6 +338,14 @@ def read_checked(args: argparse.Namespace) -> list[float]:
             text += sep_hint(path, sep)
         raise ValueError(text) from None
     check_values(path, args.column if args.column is not None else 0, values)
+    if not chosen:
+        from faces.columns import PEEK_ROWS, constant_step, is_time_name
+
+        if is_time_name(str(args.column)) or constant_step(values[:PEEK_ROWS]):
+            warn(
+                f"column {args.column!r} of {path.name} looks like a time stamp, not a signal "
+                "(named t/time/timestamp or increasing by a constant step)"
+            )
     return values
 
 

@@ -227,3 +227,10 @@ def test_a_recording_too_large_for_memory_is_refused_before_reading(box, capsys,
     assert main(["wv", "good.csv"]) == 2
     err = capsys.readouterr().err
     assert "gmwm: error: reading good.csv (about 65 rows) needs at least" in err and "is available" in err
+
+
+def test_an_explicit_time_stamp_column_is_read_with_a_warning(box, capsys):
+    assert main(["wv", "good.csv", "--column", "t", "--json"]) == 0
+    cap = capsys.readouterr()
+    assert json.loads(cap.out)["column"] == "t"
+    assert "gmwm: warning: column 't' of good.csv looks like a time stamp" in cap.err
