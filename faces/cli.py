@@ -20,7 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
-    run = sub.add_parser("run", help="the main job on the embedded default IMU")
+    run = sub.add_parser("run", help="the main job on the embedded default IMU (gmwm simulate --imu default)")
     run.add_argument("--n", type=int, default=2**20, help="samples to simulate per channel (default 2^20)")
     run.add_argument("--seed", type=int, default=0)
     run.set_defaults(func=_cmd_run)
@@ -42,16 +42,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
-    try:
+    from faces.errors import run_guarded
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+
+    def work() -> int:
+        from faces.checks import precheck
+
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 0
+        precheck(args, argv)  # every check that needs no JAX work, before the work
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError) as err:
-        print(f"gmwm: error: {err}", file=sys.stderr)
-        return 2
+
+    # one boundary: expected failures are one line and exit 2, Ctrl-C 130, SIGTERM 143 (faces/errors.py)
+    return run_guarded(work)
 
 
 if __name__ == "__main__":
