@@ -21,11 +21,12 @@ import jax
 import numpy as np
 from tqdm.auto import tqdm
 
+from .attach import saturate
 from .files import open_atomic, write_atomic
 from .imu_spec import CHANNELS, IMUSpec, load_spec
 from .noise import draw_noise
 from .scene import DEFAULT_SCENE, Scene, load_scene
-from .signals import true_signals
+from .signals import TrueSignals, true_signals
 
 FORMATS = ("csv", "npz")
 CSV_ROWS = 1 << 16
@@ -88,10 +89,19 @@ def generate(
     formats: tuple[str, ...] = ("csv",),
     clean: bool = False,
     progress: bool = False,
+    signals: TrueSignals | None = None,
+    provenance: dict | None = None,
 ) -> dict:
     """Simulate ``scene`` with the noise of ``imu`` (a spec, a file or a library grade; default
     the industrial-MEMS grade) at ``freq`` Hz for ``duration`` s (or ``n`` samples; both default
-    to the spec's), seeded by ``seed``; write the dataset into ``out_dir`` and return the truth."""
+    to the spec's), seeded by ``seed``; write the dataset into ``out_dir`` and return the truth.
+
+    ``signals`` gives the true signals when the caller made them (a controller, a trajectory:
+    :mod:`sim.control`, :mod:`sim.trajectory`); ``provenance`` adds keys to truth.json's ``scene``
+    (keyframe, controller, trajectory). Saturation: each channel's measured output (true + noise)
+    is clipped to the scene's limit (a sensor's ``cutoff``) and to the spec's ``range``, whichever
+    is smaller, as a real sensor saturates its output; the clipped samples are counted per
+    channel in truth.json's ``saturation``."""
     bad = [f for f in formats if f not in FORMATS]
     if bad or not formats:
         raise ValueError(f"unknown output format {bad[0] if bad else formats!r}; expected some of {', '.join(FORMATS)}")
@@ -109,12 +119,23 @@ def generate(
     out_dir = Path(out_dir)
 
     key = jax.random.key(seed)
-    signals = true_signals(scene, freq, n, key=jax.random.fold_in(key, 1_000_003), progress=progress)
+    if signals is None:
+        signals = true_signals(scene, freq, n, key=jax.random.fold_in(key, 1_000_003), progress=progress)
+    elif signals.n != n or signals.freq != freq:
+        raise ValueError(f"signals hold {signals.n} samples at {signals.freq:g} Hz; the dataset needs {n} at {freq:g} Hz")
+    limits = saturation_limits(scene, spec, len(signals.imus))
+    saturation = {}
     t = np.arange(n, dtype=np.float64) / freq
     files = []
     for i, name in enumerate(signals.imus):
         true = signals.of(i)
         data = np.asarray(draw_noise(spec, freq, n, key, imu=i, signal=signals.values[i])).T
+        data, counts = saturate(data, limits[i])
+        saturation[name] = {
+            c: {"limit": float(limits[i][j]), "count": counts[j]}
+            for j, c in enumerate(CHANNELS)
+            if np.isfinite(limits[i][j])
+        }
         keep = true if clean else None
         if "csv" in formats:
             _write_csv(out_dir / f"{name}.csv", t, data, keep, progress)
@@ -126,8 +147,12 @@ def generate(
     truth = {
         "scene": {
             "name": scene.name,
-            "file": scene.path.name,
-            "sha256": hashlib.sha256(scene.path.read_bytes()).hexdigest(),
+            "file": scene.path.name if scene.path is not None else "",
+            "sha256": hashlib.sha256(scene.path.read_bytes()).hexdigest() if scene.path is not None else "",
+            "source": scene.source,
+            "model_sha256": scene.model_sha256,
+            "files": scene.files,
+            "keyframe": scene.keyframe,
             "motion": scene.motion,
             "path": signals.path,
             "timestep": scene.timestep,
@@ -135,7 +160,9 @@ def generate(
             "latency": scene.latency,
             "hold": scene.hold,
             "imus": list(signals.imus),
+            **(provenance or {}),
         },
+        "saturation": saturation,
         "imu": {"name": spec.name, "title": spec.title, "origin": spec.origin, "sources": spec.sources},
         "freq": freq,
         "n": n,
@@ -148,3 +175,14 @@ def generate(
     }
     write_atomic(out_dir / "truth.json", json.dumps(truth, indent=2) + "\n")
     return truth
+
+
+def saturation_limits(scene: Scene, spec: IMUSpec, nimu: int) -> list[np.ndarray]:
+    """Per IMU, each channel's output limit: the smaller of the scene's (sensor ``cutoff``) and
+    the spec's ``range`` (``inf`` where neither gives one)."""
+    rng = np.array([getattr(spec, "range", {}).get(c.split("_")[0], np.inf) for c in CHANNELS], dtype=np.float64)
+    out = []
+    for i in range(nimu):
+        own = np.asarray(scene.limits[i], dtype=np.float64) if i < len(scene.limits) else np.full(len(CHANNELS), np.inf)
+        out.append(np.minimum(own, rng))
+    return out

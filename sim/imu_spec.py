@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from .files import read_config
@@ -71,6 +71,9 @@ class IMUSpec:
     sources: dict[str, str]
     origin: str
     """Where it came from: a file path or ``library:NAME``."""
+    range: dict[str, float] = field(default_factory=dict)
+    """Full-scale output range per sensor (``{"gyro": rad/s, "accel": m/s^2}``, optional key
+    ``range`` of the file): the measured output saturates at +-range."""
 
     def channel(self, name: str) -> ChannelSpec:
         for c in self.channels:
@@ -140,7 +143,7 @@ def spec_from_dict(raw: Mapping, origin: str = "<dict>") -> IMUSpec:
     """Validate a specification (see the module docstring); errors name the bad entry."""
     if not isinstance(raw, Mapping):
         raise ValueError(f"{origin}: an IMU specification is an object, got {type(raw).__name__}")
-    known = {"name", "title", "description", "freq", "duration", "sources", "gyro", "accel", *CHANNELS}
+    known = {"name", "title", "description", "freq", "duration", "sources", "range", "gyro", "accel", *CHANNELS}
     unknown = sorted(set(raw) - known)
     if unknown:
         raise ValueError(f"{origin}: unknown key {unknown[0]!r}; expected some of {', '.join(sorted(known))}")
@@ -162,6 +165,12 @@ def spec_from_dict(raw: Mapping, origin: str = "<dict>") -> IMUSpec:
             raise ValueError(f"{origin}: {name} must be given in {UNITS[sensor]} (SI), got unit {unit!r}")
         channels.append(ChannelSpec(name, unit, parse_terms(block, f"{origin}: {name if name in raw else sensor}")))
     sources = raw.get("sources", {})
+    rng = raw.get("range", {})
+    if not isinstance(rng, Mapping) or set(rng) - set(UNITS):
+        raise ValueError(f"{origin}: range must map some of {', '.join(UNITS)} to a full scale, got {rng!r}")
+    rng = {k: _number(v, f"{origin}: range.{k}") for k, v in rng.items()}
+    if any(v == 0 for v in rng.values()):
+        raise ValueError(f"{origin}: a range must be positive, got {rng!r}")
     return IMUSpec(
         name=str(raw.get("name", Path(origin).stem)),
         title=str(raw.get("title", raw.get("name", ""))),
@@ -170,6 +179,7 @@ def spec_from_dict(raw: Mapping, origin: str = "<dict>") -> IMUSpec:
         channels=tuple(channels),
         sources=dict(sources) if isinstance(sources, Mapping) else {},
         origin=origin,
+        range=rng,
     )
 
 

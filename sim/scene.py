@@ -16,6 +16,7 @@ nothing) and disables the contact and constraint stages when the scene cannot us
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -44,7 +45,7 @@ class Scene:
     """A compiled scene: ``model`` holds only the IMU sensors, unused stages disabled."""
 
     name: str
-    path: Path
+    path: Path | None
     model: mujoco.MjModel
     imus: tuple[IMU, ...]
     motion: str
@@ -59,6 +60,17 @@ class Scene:
     ``hold`` seconds and holds it in between (0: every physics step)."""
     instant: mujoco.MjModel | None = None
     """The same model without latency or hold (the instantaneous readings), when either is set."""
+    keyframe: str | None = None
+    """The keyframe the state starts from (``None``: the model's defaults, ``qpos0``)."""
+    limits: tuple[tuple[float, ...], ...] = ()
+    """Per IMU, the saturation limit of each channel (gyro x, y, z, accel x, y, z; ``inf``: none),
+    from the sensors' ``cutoff``, which is removed from the model (see :mod:`sim.attach`)."""
+    model_sha256: str = ""
+    """SHA-256 of the compiled model's MJB bytes (:func:`sim.attach.model_sha256`)."""
+    files: dict[str, str] = field(default_factory=dict)
+    """SHA-256 of the MJCF and of every file it includes or loads (empty for an MjSpec or MjModel)."""
+    source: str = "file"
+    """What was loaded: ``file``, ``MjSpec`` or ``MjModel``."""
 
     @property
     def timestep(self) -> float:
@@ -66,7 +78,7 @@ class Scene:
 
     @property
     def xml(self) -> str:
-        return self.path.read_text()
+        return self.path.read_text() if self.path is not None else ""
 
     def imu(self, name: str | None = None) -> IMU:
         if name is None:
@@ -138,37 +150,67 @@ def _has_constraints(model: mujoco.MjModel) -> bool:
 
 
 def load_scene(
-    name_or_path: str | Path = DEFAULT_SCENE,
+    name_or_path: str | Path | mujoco.MjSpec | mujoco.MjModel = DEFAULT_SCENE,
     *,
     imus: list[str] | None = None,
     latency: float = 0.0,
     hold: float = 0.0,
+    imu_sites: list[str] | tuple[str, ...] | None = None,
+    keyframe: str | None = None,
+    timestep: float | None = None,
 ) -> Scene:
-    """Load a scene by name (a file in ``scenes/``) or path, keeping only the IMU sensors.
+    """Load a scene by name (a file in ``scenes/``), MJCF path, ``mujoco.MjSpec`` (copied, never
+    changed) or ``mujoco.MjModel`` (copied), keeping only the IMU sensors.
 
-    ``imus`` selects IMUs by site name (default: all of them, in the file's order). ``latency``
+    ``imu_sites`` attaches a gyro and an accelerometer at each named site (through ``MjSpec``;
+    see :func:`sim.attach.add_imus`); ``imus`` selects IMUs by site name (default: all of them,
+    in the file's order). ``keyframe`` names the starting state (default ``start`` when the model
+    has one, else the model's ``qpos0``); ``timestep`` (s) overrides the physics step. ``latency``
     and ``hold`` (seconds, multiples of the physics timestep) set MuJoCo's sensor ``delay`` and
     ``interval`` on the IMU sensors: output latency and sample-and-hold, computed by MuJoCo's
-    sensor history during the stepped physics.
+    sensor history during the stepped physics. Sensor ``cutoff`` values become the IMUs'
+    saturation :attr:`Scene.limits` (applied to true + noise by :mod:`sim.dataset`).
+
+    An ``MjModel`` cannot be edited: it takes no ``imu_sites``, ``latency`` or ``hold`` (pass its
+    ``MjSpec`` or MJCF file for those), and keeps its other sensors.
     """
-    path = Path(name_or_path)
-    if path.suffix != ".xml":
-        path = SCENES_DIR / f"{name_or_path}.xml"
-    if not path.is_file():
-        raise ValueError(f"unknown scene {str(name_or_path)!r}: no file {path}; shipped scenes: {', '.join(list_scenes())}")
+    from . import attach
+
+    if timestep is not None and not (float(timestep) > 0 and float(timestep) != float("inf")):
+        raise ValueError(f"timestep must be a finite number of seconds > 0, got {timestep!r}")
+    if isinstance(name_or_path, mujoco.MjModel):
+        return _from_model(name_or_path, imus, latency, hold, imu_sites, keyframe, timestep)
+    if isinstance(name_or_path, mujoco.MjSpec):
+        path, where, source = None, f"MjSpec {name_or_path.modelname!r}", "MjSpec"
+        spec = name_or_path.copy()
+    else:
+        path = Path(name_or_path)
+        if path.suffix != ".xml":
+            path = SCENES_DIR / f"{name_or_path}.xml"
+        if not path.is_file():
+            raise ValueError(
+                f"unknown scene {str(name_or_path)!r}: no file {path}; shipped scenes: {', '.join(list_scenes())}"
+            )
+        where, source = str(path), "file"
+        try:
+            spec = mujoco.MjSpec.from_file(str(path))
+        except Exception as err:  # mujoco raises ValueError with the parser's message
+            raise ValueError(f"scene {path}: MuJoCo could not load it: {err}") from err
+    if imu_sites:
+        attach.add_imus(spec, list(imu_sites), where)
+    if timestep is not None:
+        spec.option.timestep = float(timestep)
     try:
-        spec = mujoco.MjSpec.from_file(str(path))
         full = spec.compile()
-    except Exception as err:  # mujoco raises ValueError with the parser's message
-        raise ValueError(f"scene {path}: MuJoCo could not load it: {err}") from err
+    except Exception as err:
+        raise ValueError(f"scene {where}: MuJoCo could not load it: {err}") from err
     texts, numeric = _custom(full)
     motion = texts.get("gmwm_motion", "dynamic" if full.nv else "static")
     if motion not in MOTIONS:
-        raise ValueError(f"scene {path}: gmwm_motion is {motion!r}; expected one of {', '.join(MOTIONS)}")
+        raise ValueError(f"scene {where}: gmwm_motion is {motion!r}; expected one of {', '.join(MOTIONS)}")
     if motion == "static" and full.nv:
-        raise ValueError(f"scene {path}: gmwm_motion is 'static' but the scene has {full.nv} degrees of freedom")
-    if motion == "prescribed" and not any(full.key(i).name == "start" for i in range(full.nkey)):
-        raise ValueError(f"scene {path}: a prescribed motion needs a keyframe named 'start' with the joint velocities")
+        raise ValueError(f"scene {where}: gmwm_motion is 'static' but the scene has {full.nv} degrees of freedom")
+    key = _keyframe(full, keyframe, motion, where)
 
     # Pair gyros and accelerometers by site.
     sensors = list(spec.sensors)
@@ -182,38 +224,106 @@ def load_scene(
             by_site.setdefault(s.objname, {})[kind] = i
     sites = [site for site, pair in by_site.items() if len(pair) == 2]
     if not sites:
-        raise ValueError(f"scene {path}: no IMU (a site with both a gyro and an accelerometer sensor)")
+        raise ValueError(
+            f"scene {where}: no IMU (a site with both a gyro and an accelerometer sensor); "
+            f"attach one with imu_sites (--imu-site) at one of its sites: {', '.join(attach.site_names(spec)) or 'none'}"
+        )
     if imus is not None:
         unknown = [i for i in imus if i not in sites]
         if unknown:
-            raise ValueError(f"scene {path}: no IMU {unknown[0]!r}; its IMUs: {', '.join(sites)}")
+            raise ValueError(f"scene {where}: no IMU {unknown[0]!r}; its IMUs: {', '.join(sites)}")
         sites = list(imus)
     keep = {by_site[s][k] for s in sites for k in ("gyro", "accel")}
+    cutoff: dict[tuple[str, str], float] = {}
     for i, s in enumerate(sensors):
         if i not in keep:
             spec.delete(s)
-        elif not s.name:  # unnamed sensors get the conventional names, to be found in the compiled model
-            s.name = f"{s.objname}_{'gyro' if s.type == mujoco.mjtSensor.mjSENS_GYRO else 'accel'}"
+            continue
+        kind = "gyro" if s.type == mujoco.mjtSensor.mjSENS_GYRO else "accel"
+        if not s.name:  # unnamed sensors get the conventional names, to be found in the compiled model
+            s.name = f"{s.objname}_{kind}"
+        if s.cutoff > 0:  # saturation moves from the true signal to the measured output
+            cutoff[s.objname, kind] = float(s.cutoff)
+            s.cutoff = 0.0
     instant = spec.compile()
     dt = float(instant.opt.timestep)
+    _check_delay(latency, hold, dt, motion, where)
+    if latency or hold:
+        for s in spec.sensors:
+            s.delay = float(latency)
+            s.nsample = round(latency / dt) + 2  # the history the delay and the hold read from
+            s.interval = [float(hold), 0.0]
+    model = spec.compile() if (latency or hold) else instant
+    _disable_unused(model, instant)
+
+    adr = {
+        (model.site(int(model.sensor_objid[i])).name, int(model.sensor_type[i])): int(model.sensor_adr[i])
+        for i in range(model.nsensor)
+    }
+    gyro, accel = int(mujoco.mjtSensor.mjSENS_GYRO), int(mujoco.mjtSensor.mjSENS_ACCELEROMETER)
+    table = [IMU(site, gyro=adr[site, gyro], accel=adr[site, accel]) for site in sites]
+    inf = float("inf")
+    limits = tuple((cutoff.get((s, "gyro"), inf),) * 3 + (cutoff.get((s, "accel"), inf),) * 3 for s in sites)
+    return Scene(
+        name=attach.scene_name(spec.modelname, path),
+        path=path,
+        model=model,
+        imus=tuple(table),
+        motion=motion,
+        description=texts.get("gmwm_description", ""),
+        numeric=numeric,
+        disabled=_disabled(model),
+        latency=float(latency),
+        hold=float(hold),
+        instant=instant if (latency or hold) else None,
+        keyframe=key,
+        limits=limits,
+        model_sha256=attach.model_sha256(instant),
+        files=attach.file_hashes(path),
+        source=source,
+    )
+
+
+def _keyframe(model: mujoco.MjModel, keyframe: str | None, motion: str, where: str) -> str | None:
+    from . import attach
+
+    if keyframe is not None:
+        attach.keyframe_id(model, keyframe, where)
+        key = keyframe
+    else:
+        key = "start" if any(model.key(i).name == "start" for i in range(model.nkey)) else None
+    if motion == "prescribed" and key is None:
+        raise ValueError(f"scene {where}: a prescribed motion needs a keyframe named 'start' with the joint velocities")
+    return key
+
+
+def _check_delay(latency: float, hold: float, dt: float, motion: str, where: str) -> None:
     for name, value in (("latency", latency), ("hold", hold)):
         value = float(value)
         if not (value >= 0 and value != float("inf")):
             raise ValueError(f"{name} must be a finite number of seconds >= 0, got {value!r}")
         if value and abs(value / dt - round(value / dt)) > 1e-9 * max(1.0, value / dt):
             raise ValueError(f"{name} {value:g} s is not a multiple of the scene's physics timestep {dt:g} s")
-    if latency or hold:
-        if motion != "dynamic":
-            raise ValueError(
-                f"scene {path}: latency and hold apply to a dynamic scene (its signal is stepped); "
-                f"the {motion} scene's readings do not change with them"
-            )
-        for s in spec.sensors:
-            s.delay = float(latency)
-            s.nsample = round(latency / dt) + 2  # the history the delay and the hold read from
-            s.interval = [float(hold), 0.0]
-    model = spec.compile() if (latency or hold) else instant
+    if (latency or hold) and motion != "dynamic":
+        raise ValueError(
+            f"scene {where}: latency and hold apply to a dynamic scene (its signal is stepped); "
+            f"the {motion} scene's readings do not change with them"
+        )
 
+
+def _disabled(model: mujoco.MjModel) -> tuple[str, ...]:
+    flags = int(model.opt.disableflags)
+    out = []
+    if flags & mujoco.mjtDisableBit.mjDSBL_CONTACT:
+        out.append("contact")
+    if flags & mujoco.mjtDisableBit.mjDSBL_CONSTRAINT:
+        out.append("constraint")
+    return tuple(out)
+
+
+def _disable_unused(model: mujoco.MjModel, instant: mujoco.MjModel) -> None:
+    """Disable the contact stage when nothing can collide, and the constraint stage when moreover
+    nothing constrains the motion, in both models."""
     disabled = []
     if not _can_collide(model):
         disabled.append("contact")
@@ -225,22 +335,57 @@ def load_scene(
         if "constraint" in disabled:
             m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
 
-    adr = {
-        (model.site(int(model.sensor_objid[i])).name, int(model.sensor_type[i])): int(model.sensor_adr[i])
-        for i in range(model.nsensor)
-    }
+
+def _from_model(model, imus, latency, hold, imu_sites, keyframe, timestep) -> Scene:
+    """An ``MjModel`` as it is (copied): its IMU sensor pairs found in the compiled model."""
+    from . import attach
+
+    where = "MjModel"
+    if imu_sites:
+        raise ValueError(
+            "an MjModel cannot take new sensors (imu_sites); pass its MjSpec or MJCF file to attach IMUs"
+        )
+    if latency or hold:
+        raise ValueError("an MjModel cannot take latency or hold (they resize the sensor history); pass its MjSpec")
+    model = copy.copy(model)
+    if timestep is not None:
+        model.opt.timestep = float(timestep)
+    texts, numeric = _custom(model)
+    motion = texts.get("gmwm_motion", "dynamic" if model.nv else "static")
+    if motion not in MOTIONS:
+        raise ValueError(f"scene {where}: gmwm_motion is {motion!r}; expected one of {', '.join(MOTIONS)}")
+    key = _keyframe(model, keyframe, motion, where)
     gyro, accel = int(mujoco.mjtSensor.mjSENS_GYRO), int(mujoco.mjtSensor.mjSENS_ACCELEROMETER)
-    table = [IMU(site, gyro=adr[site, gyro], accel=adr[site, accel]) for site in sites]
+    by_site: dict[str, dict[int, int]] = {}
+    for i in range(model.nsensor):
+        if int(model.sensor_objtype[i]) == mujoco.mjtObj.mjOBJ_SITE and int(model.sensor_type[i]) in (gyro, accel):
+            by_site.setdefault(model.site(int(model.sensor_objid[i])).name, {})[int(model.sensor_type[i])] = i
+    sites = [s for s, pair in by_site.items() if len(pair) == 2]
+    if not sites:
+        raise ValueError(f"scene {where}: no IMU (a site with both a gyro and an accelerometer sensor)")
+    if imus is not None:
+        unknown = [i for i in imus if i not in sites]
+        if unknown:
+            raise ValueError(f"scene {where}: no IMU {unknown[0]!r}; its IMUs: {', '.join(sites)}")
+        sites = list(imus)
+    cut = attach.take_cutoffs(model)
+    inf = float("inf")
+    limits = tuple((cut.get(by_site[s][gyro], inf),) * 3 + (cut.get(by_site[s][accel], inf),) * 3 for s in sites)
+    _disable_unused(model, model)
+    table = [
+        IMU(s, gyro=int(model.sensor_adr[by_site[s][gyro]]), accel=int(model.sensor_adr[by_site[s][accel]])) for s in sites
+    ]
     return Scene(
-        name=path.stem,
-        path=path,
+        name=attach.scene_name(None, None),
+        path=None,
         model=model,
         imus=tuple(table),
         motion=motion,
         description=texts.get("gmwm_description", ""),
         numeric=numeric,
-        disabled=tuple(disabled),
-        latency=float(latency),
-        hold=float(hold),
-        instant=instant if (latency or hold) else None,
+        disabled=_disabled(model),
+        keyframe=key,
+        limits=limits,
+        model_sha256=attach.model_sha256(model),
+        source="MjModel",
     )

@@ -69,9 +69,11 @@ def _read(scene: Scene, data: mujoco.MjData) -> np.ndarray:
 
 
 def start_state(scene: Scene) -> mujoco.MjData:
-    """A fresh ``MjData`` at the scene's keyframe ``start`` (or the model's defaults when it has none)."""
+    """A fresh ``MjData`` at the scene's keyframe (``start`` unless the scene names another; the
+    model's defaults when it has none)."""
     data = mujoco.MjData(scene.model)
-    key = mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_KEY, "start")
+    name = getattr(scene, "keyframe", None) or "start"
+    key = mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_KEY, name)
     if key >= 0:
         mujoco.mj_resetDataKeyframe(scene.model, data, key)
     return data
