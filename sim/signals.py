@@ -253,3 +253,8 @@ def bare_rollout(scene: Scene, freq: float, n: int, key: jax.Array | None = None
         mj_rollout.rollout(scene.model, data, state0[None], control, nstep=n * k, state=states, sensordata=sensordata)
 
     return run
+
+
+def fill_history(scene: Scene, data: mujoco.MjData) -> None:
+    """Public name of :func:`_fill_history` (the controlled paths of :mod:`sim.control` use it)."""
+    _fill_history(scene, data)

@@ -1,0 +1,460 @@
+"""Control that makes sense: actuator inputs that keep a robot standing or a multirotor hovering.
+
+``control`` is one of
+
+- ``random``: today's inputs, a first-order Gauss-Markov process per actuator
+  (:func:`sim.signals.random_controls`), from the scene's ``gmwm_force_tau`` / ``gmwm_force_std``.
+- ``hold``: a position servo on the keyframe's pose. Every ``motor``-like actuator on a hinge or
+  slide joint (fixed gain, no bias, no activation) becomes a PD servo in a copy of the model,
+  ``force = (kp (q* - q) - kd qdot) / gear + u0`` with the target ``q*`` the keyframe's joint
+  position and ``u0`` the keyframe's ``ctrl`` as the feed-forward baseline; its ``ctrlrange`` becomes
+  the servo's ``forcerange``. The servo is part of the model (MuJoCo's affine bias), so the physics
+  stays in ``mujoco.rollout`` and the implicit integrators treat the damping implicitly.
+  Actuators that are already position servos keep the keyframe's ``ctrl`` as target (or the joint's
+  keyframe position when the keyframe has no ``ctrl``). ``perturb`` adds a small Gauss-Markov
+  perturbation to every input (a robot that stands still and vibrates).
+- ``hover``: a multirotor's thrusters (site actuators) driven by a closed loop, evaluated at every
+  physics step: a PD on the position of the free root body toward a set point that wanders by a
+  Gauss-Markov process (``perturb`` metres, ``tau`` 2 s: small random manoeuvres, and the yaw by
+  ``perturb`` rad), a geometric attitude controller (Lee et al. 2010:
+  ``tau = J (-kR e_R - kw w) + w x J w``), and the thrust allocation
+  ``u = argmin |B u - w|`` clipped to ``ctrlrange``, where ``B`` (6 x nu) is each actuator's
+  body-frame wrench per unit input from its site, gear and gain, and the weight ``m g`` (the root's
+  subtree mass less gravity compensation). The keyframe's ``ctrl`` is not needed.
+- a CSV file: recorded inputs, header ``t`` then one column per actuator (the actuators' names in
+  any order, or exactly ``nu`` columns in the model's order); held from each row's ``t`` (s, from
+  the start of the simulation, settling included) to the next (a zero-order hold, as a digital
+  controller applies them), the last row to the end.
+- ``none``: zero inputs.
+
+``settle`` seconds are simulated first and discarded (the robot settles onto its feet, the servos
+take up the load); the recording starts after them.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import jax
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+
+from .scene import Scene
+from .signals import CHANNELS, CHUNK, TrueSignals, fill_history, start_state, true_signals
+
+CONTROLS = ("random", "hold", "hover", "none")
+"""Controller names; anything ending in ``.csv`` is a file of recorded inputs."""
+
+
+@dataclass(frozen=True)
+class Control:
+    """A controller and its settings (see the module docstring)."""
+
+    kind: str = "random"
+    file: Path | None = None
+    perturb: float | None = None
+    """Perturbation std: ``hold`` in the actuators' input units (rad for converted servos, default
+    0); ``hover`` in m and rad for the set point (default 0.05)."""
+    tau: float = 2.0
+    """Correlation time (s) of the perturbation (``hover``'s set point; ``hold`` uses 0.05 s)."""
+    settle: float = 0.0
+    kp: float = 100.0
+    """``hold``: servo stiffness per joint (N m/rad on hinges, N/m on slides)."""
+    kd: float = 2.0
+    """``hold``: servo damping per joint (N m s/rad, N s/m)."""
+    table: tuple[np.ndarray, np.ndarray] | None = field(default=None, compare=False, repr=False)
+
+
+def parse(value: str, **settings) -> Control:
+    """``value`` is a controller name or a ``.csv`` file; errors list the valid options."""
+    if str(value).lower().endswith(".csv"):
+        path = Path(value)
+        if not path.is_file():
+            raise ValueError(f"control file {path} does not exist")
+        return Control(kind="file", file=path, **settings)
+    if value not in CONTROLS:
+        raise ValueError(f"unknown control {value!r}; expected one of {', '.join(CONTROLS)} or a FILE.csv of inputs")
+    return Control(kind=value, **settings)
+
+
+def check(scene: Scene, control: Control) -> Control:
+    """Check ``control`` against ``scene`` before anything runs; returns it with a file read."""
+    if control.settle < 0 or not np.isfinite(control.settle):
+        raise ValueError(f"settle must be a finite number of seconds >= 0, got {control.settle!r}")
+    if control.perturb is not None and not (control.perturb >= 0 and np.isfinite(control.perturb)):
+        raise ValueError(f"perturb must be a finite number >= 0, got {control.perturb!r}")
+    if control.kind != "random" or control.settle:
+        if scene.motion != "dynamic":
+            raise ValueError(f"scene {scene.name!r} is {scene.motion}: control applies to a dynamic (stepped) scene")
+    if control.kind == "hover":
+        _root(scene.model, scene.name)
+        hover_allocation(scene.model, start_state(scene), scene.name)
+    if control.kind == "file":
+        return replace(control, table=read_controls(control.file, scene.model))
+    return control
+
+
+def read_controls(path: Path, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """A control file's ``(t, u)``: ``t`` increasing (s), ``u`` of shape ``(rows, nu)`` in the
+    model's actuator order."""
+    names = [model.actuator(i).name for i in range(model.nu)]
+    with open(path, newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+    if len(rows) < 2:
+        raise ValueError(f"control file {path}: expected a header (t, then the actuators) and at least one row")
+    head = [h.strip() for h in rows[0]]
+    if head[0] != "t":
+        raise ValueError(f"control file {path}: the first column must be 't' (s), got {head[0]!r}")
+    cols = head[1:]
+    if len(cols) != model.nu:
+        raise ValueError(
+            f"control file {path}: {len(cols)} input columns after t, but the model has {model.nu} actuators "
+            f"({', '.join(n or f'#{i}' for i, n in enumerate(names)) or 'none'})"
+        )
+    if set(cols) == set(names) and all(names):
+        order = [cols.index(n) for n in names]
+    else:
+        order = list(range(model.nu))
+    try:
+        table = np.array([[float(c) for c in r] for r in rows[1:]], dtype=np.float64)
+    except ValueError as err:
+        raise ValueError(f"control file {path}: a value is not a number ({err})") from err
+    if table.shape[1] != model.nu + 1:
+        raise ValueError(f"control file {path}: every row needs {model.nu + 1} values, got rows of {table.shape[1]}")
+    if not np.isfinite(table).all():
+        r = int(np.argwhere(~np.isfinite(table))[0, 0])
+        raise ValueError(f"control file {path}: row {r + 2} holds a NaN or infinite value")
+    t = table[:, 0]
+    if np.any(np.diff(t) <= 0):
+        r = int(np.argmax(np.diff(t) <= 0))
+        raise ValueError(f"control file {path}: t must increase, row {r + 3} has t = {t[r + 1]:g} after {t[r]:g}")
+    return t, table[:, 1:][:, order]
+
+
+# ---------------------------------------------------------------------------------------------- hold
+
+
+def servo_model(scene: Scene, kp: float, kd: float) -> tuple[mujoco.MjModel, np.ndarray, int]:
+    """The model with its joint motors turned into PD servos on the keyframe's pose, the baseline
+    inputs ``u0`` (the servo targets and other actuators' keyframe ``ctrl``), and the number of
+    motors converted."""
+    model = copy.copy(scene.model)
+    data = start_state(scene)
+    key_ctrl = data.ctrl.copy()
+    has_ctrl = bool(np.any(key_ctrl))
+    u0 = key_ctrl.copy()
+    converted = 0
+    for i in range(model.nu):
+        if int(model.actuator_trntype[i]) != mujoco.mjtTrn.mjTRN_JOINT:
+            continue
+        j = int(model.actuator_trnid[i, 0])
+        if int(model.jnt_type[j]) not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            continue
+        q_key = float(data.qpos[model.jnt_qposadr[j]])
+        gear = float(model.actuator_gear[i, 0]) or 1.0
+        gain, bias = int(model.actuator_gaintype[i]), int(model.actuator_biastype[i])
+        servo = bias == mujoco.mjtBias.mjBIAS_AFFINE and model.actuator_biasprm[i, 1] < 0 < model.actuator_gainprm[i, 0]
+        motor = (
+            gain == mujoco.mjtGain.mjGAIN_FIXED
+            and bias == mujoco.mjtBias.mjBIAS_NONE
+            and int(model.actuator_dyntype[i]) == mujoco.mjtDyn.mjDYN_NONE
+        )
+        if servo:
+            u0[i] = key_ctrl[i] if has_ctrl else q_key
+        elif motor:
+            g0 = float(model.actuator_gainprm[i, 0])
+            if model.actuator_ctrllimited[i]:
+                lo, hi = sorted(g0 * model.actuator_ctrlrange[i])
+                if model.actuator_forcelimited[i]:
+                    lo, hi = max(lo, model.actuator_forcerange[i, 0]), min(hi, model.actuator_forcerange[i, 1])
+                model.actuator_forcelimited[i] = 1
+                model.actuator_forcerange[i] = (lo, hi)
+            model.actuator_ctrllimited[i] = 0
+            model.actuator_gainprm[i, :] = 0.0
+            model.actuator_gainprm[i, 0] = kp / gear
+            model.actuator_biastype[i] = mujoco.mjtBias.mjBIAS_AFFINE
+            model.actuator_biasprm[i, :] = 0.0
+            model.actuator_biasprm[i, :3] = (g0 * key_ctrl[i], -kp / gear, -kd / gear)
+            u0[i] = q_key
+            converted += 1
+    return model, u0, converted
+
+
+# --------------------------------------------------------------------------------------------- hover
+
+
+def _root(model: mujoco.MjModel, where: str) -> int:
+    """The first free joint (a multirotor's airframe)."""
+    for j in range(model.njnt):
+        if int(model.jnt_type[j]) == mujoco.mjtJoint.mjJNT_FREE:
+            return j
+    raise ValueError(f"scene {where!r}: hover needs a free-flying body (a free joint); the model has none")
+
+
+def hover_allocation(model: mujoco.MjModel, data: mujoco.MjData, where: str) -> tuple[np.ndarray, float]:
+    """``B`` (6 x nu): the body-frame force and torque (about the body origin) per unit input of
+    each site actuator, and the weight to carry, ``sum_b m_b (1 - gravcomp_b) |g|`` over the
+    root's subtree."""
+    j = _root(model, where)
+    body = int(model.jnt_bodyid[j])
+    mujoco.mj_forward(model, data)
+    rb, pb = data.xmat[body].reshape(3, 3), data.xpos[body]
+    sites = []
+    b = np.zeros((6, model.nu))
+    for i in range(model.nu):
+        if int(model.actuator_trntype[i]) != mujoco.mjtTrn.mjTRN_SITE:
+            continue
+        s = int(model.actuator_trnid[i, 0])
+        if int(model.actuator_gaintype[i]) != mujoco.mjtGain.mjGAIN_FIXED or int(model.actuator_dyntype[i]):
+            continue
+        gain = float(model.actuator_gainprm[i, 0])
+        rs = data.site_xmat[s].reshape(3, 3)
+        f = rs @ model.actuator_gear[i, :3] * gain
+        t = rs @ model.actuator_gear[i, 3:] * gain + np.cross(data.site_xpos[s] - pb, f)
+        b[:3, i], b[3:, i] = rb.T @ f, rb.T @ t
+        sites.append(i)
+    if np.linalg.matrix_rank(b[[2, 3, 4, 5]]) < 4:
+        raise ValueError(
+            f"scene {where!r}: hover needs thrusters (site actuators) that give a vertical force and torques about "
+            f"all three axes; the model's {len(sites)} site actuators do not"
+        )
+    subtree = [k for k in range(model.nbody) if _descends(model, k, body)]
+    weight = float(sum(model.body_mass[k] * (1.0 - model.body_gravcomp[k]) for k in subtree)) * float(
+        np.linalg.norm(model.opt.gravity)
+    )
+    return b, weight
+
+
+def _descends(model: mujoco.MjModel, k: int, root: int) -> bool:
+    while k > 0:
+        if k == root:
+            return True
+        k = int(model.body_parentid[k])
+    return k == root
+
+
+class Hover:
+    """The closed-loop hover controller (see the module docstring); ``__call__(data, step)`` sets
+    ``data.ctrl``. Gains: position natural frequency 0.5 Hz, roll and pitch 4 Hz, yaw 1 Hz, all
+    critically damped. A multirotor's yaw authority (the rotors' reaction torque) is small: the
+    yaw torque is scaled down as far as needed to keep every input inside its ``ctrlrange``, so
+    that thrust, roll and pitch keep priority."""
+
+    def __init__(self, model, data, where, setpoint: np.ndarray, pos_hz=0.5, att_hz=4.0, yaw_hz=1.0):
+        self.model = model
+        j = _root(model, where)
+        self.body, self.dof = int(model.jnt_bodyid[j]), int(model.jnt_dofadr[j])
+        self.b, weight = hover_allocation(model, data, where)
+        self.pinv = np.linalg.pinv(self.b)
+        m = np.zeros((model.nv, model.nv))
+        mujoco.mj_fullM(model, data, m)
+        self.mass = float(m[self.dof, self.dof])
+        self.up = weight / self.mass * (-np.asarray(model.opt.gravity) / (np.linalg.norm(model.opt.gravity) or 1.0))
+        self.inertia = m[self.dof + 3 : self.dof + 6, self.dof + 3 : self.dof + 6].copy()
+        wp, wa, wy = 2 * np.pi * pos_hz, 2 * np.pi * att_hz, 2 * np.pi * yaw_hz
+        self.kp, self.kv = wp**2, 2 * wp
+        self.kr, self.kw = np.array([wa**2, wa**2, wy**2]), np.array([2 * wa, 2 * wa, 2 * wy])
+        self.p0 = data.xpos[self.body].copy()
+        r0 = data.xmat[self.body].reshape(3, 3)
+        self.yaw0 = float(np.arctan2(r0[1, 0], r0[0, 0]))
+        self.setpoint = setpoint  # (steps, 4): x, y, z offsets (m) and yaw offset (rad)
+        lim = model.actuator_ctrlrange
+        self.lo = np.where(model.actuator_ctrllimited, lim[:, 0], -np.inf)
+        self.hi = np.where(model.actuator_ctrllimited, lim[:, 1], np.inf)
+        self._pinv, self._lo, self._hi = self.pinv.tolist(), self.lo.tolist(), self.hi.tolist()
+
+    def __call__(self, data: mujoco.MjData, step: int) -> None:
+        # Plain floats: at 3-vectors, numpy's per-call overhead is most of a physics step's cost.
+        sx, sy, sz, syaw = self.setpoint[min(step, len(self.setpoint) - 1)].tolist()
+        px, py, pz = data.xpos[self.body].tolist()
+        q = data.qvel.tolist()
+        vx, vy, vz, wx, wy, wz = q[self.dof : self.dof + 6]
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = data.xmat[self.body].tolist()
+        ux, uy, uz = self.up.tolist()
+        p0x, p0y, p0z = self.p0.tolist()
+        kp, kv, m = self.kp, self.kv, self.mass
+        fx = m * (ux - kp * (px - p0x - sx) - kv * vx)
+        fy = m * (uy - kp * (py - p0y - sy) - kv * vy)
+        fz = m * (uz - kp * (pz - p0z - sz) - kv * vz)
+        nf = math.sqrt(fx * fx + fy * fy + fz * fz)
+        b3x, b3y, b3z = fx / nf, fy / nf, fz / nf
+        cx, cy = math.cos(self.yaw0 + syaw), math.sin(self.yaw0 + syaw)
+        b2x, b2y, b2z = -b3z * cy, b3z * cx, b3x * cy - b3y * cx  # b3 x (cx, cy, 0)
+        nb = math.sqrt(b2x * b2x + b2y * b2y + b2z * b2z)
+        b2x, b2y, b2z = b2x / nb, b2y / nb, b2z / nb
+        b1x, b1y, b1z = b2y * b3z - b2z * b3y, b2z * b3x - b2x * b3z, b2x * b3y - b2y * b3x
+        # E = Rd^T R; e_R = vee(E - E^T) / 2
+        c0, c1, c2 = (r00, r10, r20), (r01, r11, r21), (r02, r12, r22)  # the columns of R
+        d0, d1, d2 = (b1x, b1y, b1z), (b2x, b2y, b2z), (b3x, b3y, b3z)  # the columns of Rd
+
+        def dot(a, b):
+            return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+        ex = 0.5 * (dot(d2, c1) - dot(d1, c2))
+        ey = 0.5 * (dot(d0, c2) - dot(d2, c0))
+        ez = 0.5 * (dot(d1, c0) - dot(d0, c1))
+        (kr0, kr1, kr2), (kw0, kw1, kw2) = self.kr.tolist(), self.kw.tolist()
+        j = self.inertia.tolist()
+        ax, ay, az = -kr0 * ex - kw0 * wx, -kr1 * ey - kw1 * wy, -kr2 * ez - kw2 * wz
+        jw = [j[k][0] * wx + j[k][1] * wy + j[k][2] * wz for k in range(3)]
+        tau = [
+            j[0][0] * ax + j[0][1] * ay + j[0][2] * az + wy * jw[2] - wz * jw[1],
+            j[1][0] * ax + j[1][1] * ay + j[1][2] * az + wz * jw[0] - wx * jw[2],
+            j[2][0] * ax + j[2][1] * ay + j[2][2] * az + wx * jw[1] - wy * jw[0],
+        ]
+        wrench = (dot(c0, (fx, fy, fz)), dot(c1, (fx, fy, fz)), dot(c2, (fx, fy, fz)), tau[0], tau[1])
+        main = [sum(a * b for a, b in zip(row[:5], wrench, strict=True)) for row in self._pinv]
+        yaw_u = [row[5] * tau[2] for row in self._pinv]
+        scale = 1.0
+        for mi, yi, lo, hi in zip(main, yaw_u, self._lo, self._hi, strict=True):
+            if yi > 0 and hi < math.inf:
+                scale = min(scale, max(0.0, (hi - mi) / yi))
+            elif yi < 0 and lo > -math.inf:
+                scale = min(scale, max(0.0, (lo - mi) / yi))
+        data.ctrl[:] = [
+            min(hi, max(lo, mi + scale * yi)) for mi, yi, lo, hi in zip(main, yaw_u, self._lo, self._hi, strict=True)
+        ]
+
+
+# -------------------------------------------------------------------------------------------- runner
+
+
+@jax.jit
+def _gm(x0, z, phi, sd):
+    def step(x, zk):
+        x = phi * x + sd * zk
+        return x, x
+
+    return jax.lax.scan(step, x0, z)[1]
+
+
+def gauss_markov(key: jax.Array, steps: int, dim: int, std: float, tau: float, dt: float) -> np.ndarray:
+    """A stationary first-order Gauss-Markov process, ``(steps, dim)``: ``x_{k+1} = phi x_k +
+    sqrt(1 - phi^2) std z_k``, ``phi = exp(-dt / tau)``."""
+    if std == 0 or steps == 0:
+        return np.zeros((steps, dim))
+    phi = float(np.exp(-dt / tau))
+    sd = std * float(np.sqrt(-np.expm1(-2.0 * dt / tau)))
+    k0, k1 = jax.random.split(key)
+    x0 = std * jax.random.normal(k0, (dim,))
+    return np.asarray(_gm(x0, jax.random.normal(k1, (steps, dim)), phi, sd))
+
+
+def controlled_signals(
+    scene: Scene, freq: float, n: int, control: Control, key: jax.Array, progress: bool = False
+) -> tuple[TrueSignals, dict]:
+    """Sample every IMU of ``scene`` ``n`` times at ``freq`` Hz under ``control`` (checked here
+    first), after ``control.settle`` seconds that are simulated and dropped; returns the signals
+    and the controller's description for truth.json."""
+    control = check(scene, control)
+    k = scene.substeps(freq)
+    ns = round(control.settle * freq)
+    total = n + ns
+    info = {"kind": control.kind, "settle": ns / freq}
+    if control.kind == "random":
+        sig = true_signals(scene, freq, total, key=key, progress=progress)
+        return replace(sig, n=n, values=sig.values[:, ns:]), info
+    model = scene.model
+    if control.kind == "hold":
+        model, u0, converted = servo_model(scene, control.kp, control.kd)
+        perturb = control.perturb or 0.0
+        info |= {"kp": control.kp, "kd": control.kd, "perturb": perturb, "servos": converted}
+
+        def inputs(start, m):
+            u = np.broadcast_to(u0, (m, model.nu)).copy()
+            if perturb:
+                u += gauss_markov(jax.random.fold_in(key, start), m, model.nu, perturb, 0.05, scene.timestep)
+            return u
+    elif control.kind == "file":
+        t_rows, u_rows = control.table
+
+        def inputs(start, m):
+            t = (start + np.arange(m)) * scene.timestep
+            idx = np.clip(np.searchsorted(t_rows, t + 1e-12 * scene.timestep, side="right") - 1, 0, len(t_rows) - 1)
+            return u_rows[idx]
+
+        info |= {"file": str(control.file), "sha256": _sha256(control.file), "rows": len(t_rows)}
+    elif control.kind == "none":
+
+        def inputs(start, m):
+            return np.zeros((m, model.nu))
+    else:  # hover: closed loop
+        perturb = 0.05 if control.perturb is None else control.perturb
+        info |= {"perturb": perturb, "tau": control.tau}
+        values = _hover(scene, freq, total, k, perturb, control.tau, key)
+        return _signals(scene, freq, n, values[:, ns:], k), info
+    values = _open_loop(scene, model, total, k, inputs, progress)
+    return _signals(scene, freq, n, values[:, ns:], k), info
+
+
+def _signals(scene, freq, n, values, k) -> TrueSignals:
+    return TrueSignals(scene.name, tuple(i.name for i in scene.imus), float(freq), int(n), values, "stepped", k)
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _cols(scene: Scene) -> np.ndarray:
+    return np.concatenate([np.r_[i.gyro : i.gyro + 3, i.accel : i.accel + 3] for i in scene.imus])
+
+
+def _open_loop(scene: Scene, model, total: int, k: int, inputs, progress: bool) -> np.ndarray:
+    """``mujoco.rollout`` in chunks with precomputed inputs ``inputs(first_step, steps)``."""
+    data = start_state(scene)
+    if scene.latency:
+        fill_history(scene, data)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    cols, nimu = _cols(scene), len(scene.imus)
+    out = np.empty((nimu, total, len(CHANNELS)))
+    for start in range(0, total, CHUNK):
+        m = min(CHUNK, total - start)
+        control = inputs(start * k, m * k)[None] if model.nu else None
+        states, sensordata = mj_rollout.rollout(model, data, state[None], control, nstep=m * k)
+        out[:, start : start + m] = sensordata[0, ::k][:, cols].reshape(m, nimu, len(CHANNELS)).transpose(1, 0, 2)
+        state = states[0, -1]
+    return out
+
+
+def _hover(scene: Scene, freq: float, total: int, k: int, perturb: float, tau: float, key, track: bool = False):
+    model = scene.model
+    data = start_state(scene)
+    if scene.latency:
+        fill_history(scene, data)
+    steps = total * k
+    sp = gauss_markov(key, steps, 4, perturb, tau, scene.timestep)
+    ctl = Hover(model, data, scene.name, sp)
+    mujoco.mj_forward(model, data)
+    cols, nimu = _cols(scene), len(scene.imus)
+    out = np.empty((nimu, total, len(CHANNELS)))
+    pos = np.empty((total, 3)) if track else None
+    step = 0
+    for s in range(total):
+        if track:
+            pos[s] = data.xpos[ctl.body]
+        for sub in range(k):
+            ctl(data, step)
+            mujoco.mj_step(model, data)
+            if sub == 0:
+                out[:, s] = data.sensordata[cols].reshape(nimu, len(CHANNELS))
+            step += 1
+    return (out, pos) if track else out
+
+
+def hover_track(scene: Scene, freq: float, n: int, control: Control, key: jax.Array) -> np.ndarray:
+    """The root body's position at each IMU sample under ``hover`` with the inputs of
+    :func:`controlled_signals` (same key and settings), ``(n, 3)`` after the settling time."""
+    control = check(scene, control)
+    k = scene.substeps(freq)
+    ns = round(control.settle * freq)
+    perturb = 0.05 if control.perturb is None else control.perturb
+    return _hover(scene, freq, n + ns, k, perturb, control.tau, key, track=True)[1][ns:]
