@@ -33,7 +33,9 @@ def add_parsers(sub) -> None:
     p.set_defaults(func=run_scenes)
 
     p = sub.add_parser("simulate", help="simulate a scene's IMU with known noise and write a dataset")
-    p.add_argument("--scene", default="static_bench", help="scene name (gmwm scenes) or an MJCF path")
+    p.add_argument(
+        "--scene", default=None, help="scene name (gmwm scenes) or an MJCF path (default static_bench; --trajectory: a rig)"
+    )
     p.add_argument(
         "--imu",
         default=None,
@@ -52,6 +54,7 @@ def add_parsers(sub) -> None:
     p.add_argument(
         "--hold", type=float, default=0.0, help="sample-and-hold period in s (MuJoCo sensor interval; dynamic scenes)"
     )
+    add_model_arguments(p)
     p.set_defaults(func=run_simulate)
 
     p = sub.add_parser("datasets", help="the synthetic library datasets (IMU grades)")
@@ -67,6 +70,25 @@ def add_parsers(sub) -> None:
     d.set_defaults(func=run_datasets_generate)
 
 
+def add_model_arguments(p) -> None:
+    """Bring your own model (issue 19): IMUs at sites, keyframe, timestep, control, trajectory."""
+    p.add_argument(
+        "--imu-site", action="append", default=None, metavar="SITE", help="attach a gyro + accelerometer at SITE (repeat)"
+    )
+    p.add_argument("--keyframe", default=None, metavar="NAME", help="start from keyframe NAME (default 'start' if any)")
+    p.add_argument("--timestep", type=float, default=None, metavar="S", help="override the physics timestep (s)")
+    p.add_argument(
+        "--control", default=None, metavar="CTRL", help="random (default), hold, hover, none, or FILE.csv of actuator inputs"
+    )
+    p.add_argument("--settle", type=float, default=0.0, metavar="S", help="seconds simulated first and discarded")
+    p.add_argument("--perturb", type=float, default=None, help="hold: input perturbation std; hover: set-point std (m, rad)")
+    p.add_argument("--kp", type=float, default=None, help="hold: servo stiffness (N m/rad; default 100)")
+    p.add_argument("--kd", type=float, default=None, help="hold: servo damping (N m s/rad; default 2)")
+    p.add_argument(
+        "--trajectory", default=None, metavar="TRAJ.csv", help="move the IMU along a pose track (t,x,y,z,qw,qx,qy,qz)"
+    )
+
+
 def run_scenes(args: argparse.Namespace) -> int:
     from faces.report import table
     from sim.scene import list_scenes, load_scene
@@ -80,7 +102,19 @@ def run_scenes(args: argparse.Namespace) -> int:
 
 
 def _simulate(
-    out: Path, scene: str, imu, freq, duration, n, seed: int, fmt: str, clean: bool, latency: float = 0.0, hold: float = 0.0
+    out: Path,
+    scene,
+    imu,
+    freq,
+    duration,
+    n,
+    seed: int,
+    fmt: str,
+    clean: bool,
+    latency: float = 0.0,
+    hold: float = 0.0,
+    scene_opts: dict | None = None,
+    drive=None,
 ) -> int:
     from sim.dataset import generate, samples_for
     from sim.imu_spec import load_spec
@@ -96,12 +130,20 @@ def _simulate(
     freq = spec.freq if freq is None else freq
     if freq is None:
         raise ValueError(f"IMU {spec.name!r} gives no sampling frequency: pass --freq")
+    if drive is not None and duration is None and n is None and drive.default_n(freq) is not None:
+        n = drive.default_n(freq)  # a trajectory's span
     n = samples_for(freq, spec.duration if duration is None and n is None else duration, n)
     formats = _formats(fmt, n)
-    loaded = load_scene(scene, latency=latency, hold=hold)
-    loaded.substeps(freq)  # a timestep that does not divide the IMU period fails before anything runs
+    loaded = load_scene(scene, latency=latency, hold=hold, **(scene_opts or {}))
+    if drive is None or drive.trajectory is None:
+        loaded.substeps(freq)  # a timestep that does not divide the IMU period fails before anything runs
+    signals = provenance = None
+    if drive is not None:
+        drive.check(loaded)
+        signals, provenance = drive.make(loaded, freq, n, seed, progress=n >= 200_000)
     truth = generate(
-        out, scene=loaded, imu=spec, freq=freq, n=n, seed=seed, formats=formats, clean=clean, progress=n >= 200_000
+        out, scene=loaded, imu=spec, freq=freq, n=n, seed=seed, formats=formats, clean=clean, progress=n >= 200_000,
+        signals=signals, provenance=provenance,
     )
     sc = truth["scene"]
     print(
@@ -114,8 +156,22 @@ def _simulate(
 
 
 def run_simulate(args: argparse.Namespace) -> int:
+    from sim.sources import prepare
+
+    drive = prepare(
+        args.control, args.trajectory, settle=args.settle, perturb=args.perturb, kp=args.kp, kd=args.kd
+    )
+    scene = args.scene
+    if scene is None:
+        from sim.trajectory import rig_spec
+
+        scene = rig_spec() if args.trajectory else "static_bench"
+    if args.trajectory and (args.latency or args.hold):
+        raise ValueError("--latency and --hold apply to a stepped simulation, not to --trajectory (kinematic)")
+    opts = {"imu_sites": args.imu_site, "keyframe": args.keyframe, "timestep": args.timestep}
     return _simulate(
-        Path(args.out), args.scene, args.imu, args.freq, args.duration, args.n, args.seed, args.format, args.clean
+        Path(args.out), scene, args.imu, args.freq, args.duration, args.n, args.seed, args.format, args.clean,
+        args.latency, args.hold, scene_opts=opts, drive=drive,
     )
 
 

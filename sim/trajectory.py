@@ -136,7 +136,8 @@ def read(path: str | Path) -> Trajectory:
                 data[r, k] = float(row[c])
             except ValueError:
                 raise ValueError(f"{where}: row {r + 1}, column {COLUMNS[k]}: {row[c]!r} is not a number") from None
-    return check(data[:, 0], data[:, 1:4], data[:, 4:8], where, hashlib.sha256(raw).hexdigest())
+    traj = check(data[:, 0], data[:, 1:4], data[:, 4:8], where, hashlib.sha256(raw).hexdigest())
+    return Trajectory(traj.t, traj.p, traj.q, str(path), traj.sha256)
 
 
 class Interpolant:
@@ -211,7 +212,7 @@ def trajectory_signals(scene: Scene, traj: Trajectory, freq: float, n: int, prog
         raise ValueError(f"scene {scene.name!r}: a trajectory moves a free body; the model has no free joint")
     if n > samples_in(traj, freq):
         raise ValueError(
-            f"{traj.source}: spans {traj.span:g} s, {samples_in(traj, freq)} samples at {freq:g} Hz; "
+            f"trajectory {traj.source}: spans {traj.span:g} s, {samples_in(traj, freq)} samples at {freq:g} Hz; "
             f"{n} samples ({(n - 1) / freq:g} s) were asked for"
         )
     j = free[0]
