@@ -81,7 +81,7 @@ def check(t, p, q, where: str = "trajectory", sha256: str = "") -> Trajectory:
     bad = ~np.isfinite(table)
     if bad.any():
         r, c = (int(v) for v in np.argwhere(bad)[0])
-        raise ValueError(f"{where}: row {r + 1} has {COLUMNS[c]} = {table[r, c]!r}; every value must be finite")
+        raise ValueError(f"{where}: row {r + 1} has {COLUMNS[c]} = {float(table[r, c])!r}; every value must be finite")
     dt = np.diff(t)
     if (dt <= 0).any():
         r = int(np.argmax(dt <= 0))
