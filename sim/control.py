@@ -43,6 +43,7 @@ import jax
 import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
+from scipy.signal import lfilter
 
 from .scene import Scene
 from .signals import CHANNELS, CHUNK, TrueSignals, fill_history, start_state, true_signals
@@ -324,25 +325,20 @@ class Hover:
 # -------------------------------------------------------------------------------------------- runner
 
 
-@jax.jit
-def _gm(x0, z, phi, sd):
-    def step(x, zk):
-        x = phi * x + sd * zk
-        return x, x
-
-    return jax.lax.scan(step, x0, z)[1]
-
-
 def gauss_markov(key: jax.Array, steps: int, dim: int, std: float, tau: float, dt: float) -> np.ndarray:
     """A stationary first-order Gauss-Markov process, ``(steps, dim)``: ``x_{k+1} = phi x_k +
-    sqrt(1 - phi^2) std z_k``, ``phi = exp(-dt / tau)``."""
+    sqrt(1 - phi^2) std z_k``, ``phi = exp(-dt / tau)``, ``x_0 ~ N(0, std^2)``; the draws from
+    ``key``, the recursion by ``scipy.signal.lfilter`` (no compilation per length)."""
     if std == 0 or steps == 0:
         return np.zeros((steps, dim))
     phi = float(np.exp(-dt / tau))
     sd = std * float(np.sqrt(-np.expm1(-2.0 * dt / tau)))
     k0, k1 = jax.random.split(key)
-    x0 = std * jax.random.normal(k0, (dim,))
-    return np.asarray(_gm(x0, jax.random.normal(k1, (steps, dim)), phi, sd))
+    x0 = std * np.asarray(jax.random.normal(k0, (dim,)))
+    z = np.array(jax.random.normal(k1, (steps, dim)))
+    z[0] = 0.0  # x_0 itself is the first value
+    decay = phi ** np.arange(steps, dtype=np.float64)
+    return lfilter([sd], [1.0, -phi], z, axis=0) + decay[:, None] * x0[None]
 
 
 def controlled_signals(

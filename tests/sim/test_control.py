@@ -110,3 +110,14 @@ def test_random_with_settling_drops_the_first_seconds():
     full = true_signals(s, 100.0, 150, key=KEY).values
     sig, info = C.controlled_signals(s, 100.0, 100, C.Control(kind="random", settle=0.5), KEY)
     assert np.array_equal(sig.values, full[:, 50:]) and info["settle"] == 0.5
+
+
+def test_gauss_markov_perturbation_is_stationary_with_its_correlation():
+    # std 0.5, phi = exp(-dt/tau) = exp(-0.05); 2e5 steps give an effective sample of about
+    # N (1 - phi) / (1 + phi) = 5e3: the std's SE is 0.5 / sqrt(2 * 5e3) = 0.005, the lag-1
+    # correlation's sqrt((1 - phi^2) / N) = 7e-4.
+    x = C.gauss_markov(jax.random.key(1), 200_000, 2, 0.5, 0.2, 0.01)
+    phi = np.exp(-0.05)
+    assert np.abs(x.std(axis=0) - 0.5).max() < 4 * 0.005
+    assert abs(np.corrcoef(x[1:, 0], x[:-1, 0])[0, 1] - phi) < 4 * 7e-4
+    assert abs(x[0, 0]) < 3 and np.abs(x[:1000].std() - 0.5) < 0.25  # stationary from the first step
