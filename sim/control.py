@@ -283,7 +283,10 @@ class Hover:
         fy = m * (uy - kp * (py - p0y - sy) - kv * vy)
         fz = m * (uz - kp * (pz - p0z - sz) - kv * vz)
         nf = math.sqrt(fx * fx + fy * fy + fz * fz)
-        b3x, b3y, b3z = fx / nf, fy / nf, fz / nf
+        if nf > 1e-9 * m:
+            b3x, b3y, b3z = fx / nf, fy / nf, fz / nf
+        else:  # no weight to carry (gravity compensation) and on the set point: keep level
+            b3x, b3y, b3z = 0.0, 0.0, 1.0
         cx, cy = math.cos(self.yaw0 + syaw), math.sin(self.yaw0 + syaw)
         b2x, b2y, b2z = -b3z * cy, b3z * cx, b3x * cy - b3y * cx  # b3 x (cx, cy, 0)
         nb = math.sqrt(b2x * b2x + b2y * b2y + b2z * b2z)

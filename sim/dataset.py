@@ -160,7 +160,7 @@ def generate(
             "latency": scene.latency,
             "hold": scene.hold,
             "imus": list(signals.imus),
-            **(provenance or {}),
+            **(provenance or _default_provenance(scene)),
         },
         "saturation": saturation,
         "imu": {"name": spec.name, "title": spec.title, "origin": spec.origin, "sources": spec.sources},
@@ -186,3 +186,10 @@ def saturation_limits(scene: Scene, spec: IMUSpec, nimu: int) -> list[np.ndarray
         own = np.asarray(scene.limits[i], dtype=np.float64) if i < len(scene.limits) else np.full(len(CHANNELS), np.inf)
         out.append(np.minimum(own, rng))
     return out
+
+
+def _default_provenance(scene: Scene) -> dict:
+    """What drove a dataset made without a controller: the random inputs of an actuated dynamic scene."""
+    if scene.motion == "dynamic" and scene.model.nu:
+        return {"control": {"kind": "random", "settle": 0.0}}
+    return {}

@@ -215,6 +215,10 @@ def trajectory_signals(scene: Scene, traj: Trajectory, freq: float, n: int, prog
             f"trajectory {traj.source}: spans {traj.span:g} s, {samples_in(traj, freq)} samples at {freq:g} Hz; "
             f"{n} samples ({(n - 1) / freq:g} s) were asked for"
         )
+    if scene.latency or scene.hold:
+        raise ValueError(
+            f"scene {scene.name!r}: latency and hold need the stepped physics' sensor history; a trajectory is kinematic"
+        )
     j = free[0]
     qa, da = int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j])
     data = start_state(scene)

@@ -41,7 +41,8 @@ def test_latency_and_hold_reach_the_data_as_the_api_does(tmp_path, capsys, wn):
 def test_quadruped_stands_and_the_dataset_says_what_made_it(tmp_path, capsys, wn):
     out = tmp_path / "go"
     assert main(["simulate", "--scene", QUADRUPED, "--imu-site", "imu", "--keyframe", "home", "--control", "hold",
-                 "--settle", "1", "--freq", "50", "--imu", wn, "--duration", "20", "--out", str(out), "--format", "npz"]) == 0
+                 "--settle", "1", "--freq", "50", "--imu", wn, "--duration", "20", "--out", str(out),
+                 "--format", "npz"]) == 0
     truth = json.loads((out / "truth.json").read_text())
     sc = truth["scene"]
     assert sc["name"] == "quadruped" and sc["keyframe"] == "home" and len(sc["model_sha256"]) == 64

@@ -114,3 +114,11 @@ def test_cutoff_saturates_the_output_not_the_true_signal(tmp_path):
     with pytest.raises(ValueError, match="range must map some of gyro, accel"):
         spec_from_dict({"name": "r", "range": {"mag": 1.0}})
     json.dumps(truth)
+
+
+def test_an_mjmodel_is_copied_and_its_cutoff_moves_to_the_output():
+    m = mujoco.MjModel.from_xml_path(str(QUADROTOR))
+    m.sensor_cutoff[1] = 50.0  # body_linacc
+    s = load_scene(m)
+    assert s.limits == ((np.inf,) * 3 + (50.0,) * 3,)
+    assert m.sensor_cutoff[1] == 50.0 and s.model.sensor_cutoff[1] == 0.0  # the caller's model is untouched

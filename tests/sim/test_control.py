@@ -121,3 +121,23 @@ def test_gauss_markov_perturbation_is_stationary_with_its_correlation():
     assert np.abs(x.std(axis=0) - 0.5).max() < 4 * 0.005
     assert abs(np.corrcoef(x[1:, 0], x[:-1, 0])[0, 1] - phi) < 4 * 7e-4
     assert abs(x[0, 0]) < 3 and np.abs(x[:1000].std() - 0.5) < 0.25  # stationary from the first step
+
+
+def test_hold_keeps_position_servos_and_their_keyframe_targets(tmp_path):
+    # A Menagerie-style position actuator keeps its gains; its target is the keyframe's ctrl.
+    f = tmp_path / "arm.xml"
+    f.write_text(
+        '<mujoco><option timestep="0.002"/><worldbody><body name="a" pos="0 0 1"><joint name="j" axis="0 1 0"/>'
+        '<geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="1"/><site name="imu" pos="0.3 0 0"/></body>'
+        '</worldbody><actuator><position name="p" joint="j" kp="200" kv="5"/></actuator>'
+        '<keyframe><key name="home" qpos="0.1" ctrl="0.3"/></keyframe></mujoco>'
+    )
+    s = load_scene(f, imu_sites=["imu"], keyframe="home")
+    model, u0, converted = C.servo_model(s, 100.0, 2.0)
+    assert converted == 0 and u0.tolist() == [0.3] and model.actuator_gainprm[0, 0] == 200.0
+    C.controlled_signals(s, 100.0, 300, C.Control(kind="hold"), KEY)
+    d = start_state(s)
+    for _ in range(1500):
+        d.ctrl[:] = u0
+        mujoco.mj_step(model, d)
+    assert abs(d.qpos[0] - 0.3) < 0.05  # settles near the target, less the gravity sag
