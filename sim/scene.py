@@ -103,7 +103,7 @@ class Scene:
             raise ValueError(
                 f"scene {self.name!r}: the physics timestep {self.timestep:g} s does not divide the IMU period "
                 f"1/{freq:g} Hz = {1.0 / freq:g} s ({ratio:.6g} steps per sample); pick a frequency such as "
-                f"{', '.join(f'{v:g}' for v in valid[-6:][::-1])} Hz, or a scene timestep 1/(k * {freq:g}) s"
+                f"{', '.join(f'{v:g}' for v in valid[-6:][::-1])} Hz, or a scene timestep 1/(k * {freq:g}) s (--timestep)"
             )
         return k
 
