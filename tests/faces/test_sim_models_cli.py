@@ -21,8 +21,15 @@ QUADROTOR = str(MODELS / "quadrotor.xml")
 def wn(tmp_path):
     """A white-noise-only IMU (a quick compile: the tests are about the signal, not the noise)."""
     f = tmp_path / "wn.json"
-    f.write_text(json.dumps({"name": "wn", "gyro": {"terms": [{"kind": "WN", "sqrt_q": 1e-4}]},
-                             "accel": {"terms": [{"kind": "WN", "sqrt_q": 1e-3}]}}))
+    f.write_text(
+        json.dumps(
+            {
+                "name": "wn",
+                "gyro": {"terms": [{"kind": "WN", "sqrt_q": 1e-4}]},
+                "accel": {"terms": [{"kind": "WN", "sqrt_q": 1e-3}]},
+            }
+        )
+    )
     return str(f)
 
 
@@ -30,8 +37,9 @@ def test_latency_and_hold_reach_the_data_as_the_api_does(tmp_path, capsys, wn):
     args = ["simulate", "--scene", "pendulum", "--freq", "100", "--n", "300", "--seed", "2", "--imu", wn]
     assert main([*args, "--latency", "0.05", "--hold", "0.01", "--out", str(tmp_path / "cli")]) == 0
     assert main([*args, "--out", str(tmp_path / "plain")]) == 0
-    generate(tmp_path / "api", scene=load_scene("pendulum", latency=0.05, hold=0.01), imu=load_spec(wn),
-             freq=100.0, n=300, seed=2)
+    generate(
+        tmp_path / "api", scene=load_scene("pendulum", latency=0.05, hold=0.01), imu=load_spec(wn), freq=100.0, n=300, seed=2
+    )
     cli, api = (tmp_path / "cli" / "imu.csv").read_bytes(), (tmp_path / "api" / "imu.csv").read_bytes()
     assert cli == api and cli != (tmp_path / "plain" / "imu.csv").read_bytes()
     truth = json.loads((tmp_path / "cli" / "truth.json").read_text())
@@ -40,9 +48,34 @@ def test_latency_and_hold_reach_the_data_as_the_api_does(tmp_path, capsys, wn):
 
 def test_quadruped_stands_and_the_dataset_says_what_made_it(tmp_path, capsys, wn):
     out = tmp_path / "go"
-    assert main(["simulate", "--scene", QUADRUPED, "--imu-site", "imu", "--keyframe", "home", "--control", "hold",
-                 "--settle", "1", "--freq", "50", "--imu", wn, "--duration", "20", "--out", str(out),
-                 "--format", "npz"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--scene",
+                QUADRUPED,
+                "--imu-site",
+                "imu",
+                "--keyframe",
+                "home",
+                "--control",
+                "hold",
+                "--settle",
+                "1",
+                "--freq",
+                "50",
+                "--imu",
+                wn,
+                "--duration",
+                "20",
+                "--out",
+                str(out),
+                "--format",
+                "npz",
+            ]
+        )
+        == 0
+    )
     truth = json.loads((out / "truth.json").read_text())
     sc = truth["scene"]
     assert sc["name"] == "quadruped" and sc["keyframe"] == "home" and len(sc["model_sha256"]) == 64
@@ -53,8 +86,30 @@ def test_quadruped_stands_and_the_dataset_says_what_made_it(tmp_path, capsys, wn
 
 def test_quadrotor_hovers_from_the_cli(tmp_path, capsys, wn):
     out = tmp_path / "x2"
-    assert main(["simulate", "--scene", QUADROTOR, "--keyframe", "hover", "--control", "hover", "--freq", "50", "--imu", wn,
-                 "--duration", "4", "--out", str(out), "--format", "npz"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--scene",
+                QUADROTOR,
+                "--keyframe",
+                "hover",
+                "--control",
+                "hover",
+                "--freq",
+                "50",
+                "--imu",
+                wn,
+                "--duration",
+                "4",
+                "--out",
+                str(out),
+                "--format",
+                "npz",
+            ]
+        )
+        == 0
+    )
     with np.load(out / "imu.npz") as z:
         assert abs(z["data"][:, 5].mean() - 9.81) < 0.2
     assert json.loads((out / "truth.json").read_text())["scene"]["control"]["kind"] == "hover"

@@ -84,6 +84,12 @@ def test_names_and_hashes_say_what_made_the_dataset(tmp_path):
     assert s2.model_sha256 != h0 and s2.files["scene.xml"] == s.files["scene.xml"]  # the include changed
     assert s2.files["robot.xml"] != s.files["robot.xml"]
     assert load_scene(QUADROTOR).name == "quadrotor"  # <mujoco model=...>
+    moved = tmp_path / "elsewhere" / "go9"
+    moved.parent.mkdir()
+    import shutil
+
+    shutil.copytree(folder, moved)
+    assert load_scene(moved / "scene.xml", imu_sites=["imu"]).model_sha256 == s2.model_sha256  # not the location
     truth = generate(tmp_path / "ds", scene=s2, imu=QUIET, freq=100.0, n=10)
     assert truth["scene"]["model_sha256"] == s2.model_sha256 and truth["scene"]["files"] == s2.files
 
