@@ -6,7 +6,7 @@
   (:func:`sim.signals.random_controls`), from the scene's ``gmwm_force_tau`` / ``gmwm_force_std``.
 - ``hold``: a position servo on the keyframe's pose. Every ``motor``-like actuator on a hinge or
   slide joint (fixed gain, no bias, no activation) becomes a PD servo in a copy of the model,
-  ``force = (kp (q* - q) - kd qdot) / gear + u0`` with the target ``q*`` the keyframe's joint
+  ``gear * force = kp (q* - q) - kd qdot + gear u0`` with the target ``q*`` the keyframe's joint
   position and ``u0`` the keyframe's ``ctrl`` as the feed-forward baseline; its ``ctrlrange`` becomes
   the servo's ``forcerange``. The servo is part of the model (MuJoCo's affine bias), so the physics
   stays in ``mujoco.rollout`` and the implicit integrators treat the damping implicitly.
@@ -165,8 +165,8 @@ def servo_model(scene: Scene, kp: float, kd: float) -> tuple[mujoco.MjModel, np.
             and bias == mujoco.mjtBias.mjBIAS_NONE
             and int(model.actuator_dyntype[i]) == mujoco.mjtDyn.mjDYN_NONE
         )
-        if servo:
-            u0[i] = key_ctrl[i] if has_ctrl else q_key
+        if servo:  # its ctrl is a target actuator length, gear * q
+            u0[i] = key_ctrl[i] if has_ctrl else gear * q_key
         elif motor:
             g0 = float(model.actuator_gainprm[i, 0])
             if model.actuator_ctrllimited[i]:
@@ -180,7 +180,8 @@ def servo_model(scene: Scene, kp: float, kd: float) -> tuple[mujoco.MjModel, np.
             model.actuator_gainprm[i, 0] = kp / gear
             model.actuator_biastype[i] = mujoco.mjtBias.mjBIAS_AFFINE
             model.actuator_biasprm[i, :] = 0.0
-            model.actuator_biasprm[i, :3] = (g0 * key_ctrl[i], -kp / gear, -kd / gear)
+            # MuJoCo's affine bias reads the actuator's length and velocity, gear * q and gear * qdot.
+            model.actuator_biasprm[i, :3] = (g0 * key_ctrl[i], -kp / gear**2, -kd / gear**2)
             u0[i] = q_key
             converted += 1
     return model, u0, converted

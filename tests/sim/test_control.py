@@ -141,3 +141,32 @@ def test_hold_keeps_position_servos_and_their_keyframe_targets(tmp_path):
         d.ctrl[:] = u0
         mujoco.mj_step(model, d)
     assert abs(d.qpos[0] - 0.3) < 0.05  # settles near the target, less the gravity sag
+
+
+def test_hold_servo_statics_and_the_keyframe_ctrl_as_feed_forward(tmp_path):
+    # A 1 kg arm, centre of mass 0.15 m from a hinge about y: gravity's torque is
+    # tau_g(q) = m g 0.15 cos q. The servo's equilibrium solves kp (q* - q) + u0 + tau_g(q) = 0:
+    # with u0 = -tau_g(q*) (the keyframe's ctrl) it is q*, without it q* + d, kp d = tau_g(q* + d).
+    from scipy.optimize import brentq
+
+    def model(ctrl):
+        f = tmp_path / f"arm{ctrl}.xml"
+        f.write_text(
+            '<mujoco><option timestep="0.001" integrator="implicitfast"/><worldbody><body name="a" pos="0 0 1">'
+            '<joint name="j" axis="0 1 0"/><geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="1"/>'
+            '<site name="imu" pos="0.3 0 0"/></body></worldbody><actuator><motor name="m" joint="j" gear="2"/>'
+            f'</actuator><keyframe><key name="home" qpos="0.1" ctrl="{ctrl}"/></keyframe></mujoco>'
+        )
+        return load_scene(f, imu_sites=["imu"], keyframe="home")
+
+    tau = lambda q: 1.0 * 9.81 * 0.15 * np.cos(q)  # noqa: E731
+    kp = 100.0
+    for ctrl, want in ((-tau(0.1) / 2, 0.1), (0.0, 0.1 + brentq(lambda d: kp * d - tau(0.1 + d), 0, 1))):
+        s = model(ctrl)  # the motor's gear 2: a ctrl of -tau/2 is a torque of -tau
+        m, u0, converted = C.servo_model(s, kp, 2.0)
+        assert converted == 1 and u0.tolist() == [0.1]
+        d = start_state(s)
+        for _ in range(4000):
+            d.ctrl[:] = u0
+            mujoco.mj_step(m, d)
+        assert abs(d.qpos[0] - want) < 1e-6, (ctrl, d.qpos[0], want)
