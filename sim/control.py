@@ -329,19 +329,23 @@ class Hover:
 # -------------------------------------------------------------------------------------------- runner
 
 
-def gauss_markov(key: jax.Array, steps: int, dim: int, std: float, tau: float, dt: float) -> np.ndarray:
+def gauss_markov(key: jax.Array, steps: int, dim: int, std: float, tau: float, dt: float, x0=None) -> np.ndarray:
     """A stationary first-order Gauss-Markov process, ``(steps, dim)``: ``x_{k+1} = phi x_k +
     sqrt(1 - phi^2) std z_k``, ``phi = exp(-dt / tau)``, ``x_0 ~ N(0, std^2)``; the draws from
-    ``key``, the recursion by ``scipy.signal.lfilter`` (no compilation per length)."""
+    ``key``, the recursion by ``scipy.signal.lfilter`` (no compilation per length). With ``x0``
+    (the last value of a previous block) the process continues from it: ``x_0 = phi x0 + ...``."""
     if std == 0 or steps == 0:
         return np.zeros((steps, dim))
     phi = float(np.exp(-dt / tau))
     sd = std * float(np.sqrt(-np.expm1(-2.0 * dt / tau)))
     k0, k1 = jax.random.split(key)
-    x0 = std * np.asarray(jax.random.normal(k0, (dim,)))
     z = np.array(jax.random.normal(k1, (steps, dim)))
-    z[0] = 0.0  # x_0 itself is the first value
-    decay = phi ** np.arange(steps, dtype=np.float64)
+    if x0 is None:
+        x0 = std * np.asarray(jax.random.normal(k0, (dim,)))
+        z[0] = 0.0  # x_0 itself is the first value
+        decay = phi ** np.arange(steps, dtype=np.float64)
+    else:
+        decay = phi ** np.arange(1, steps + 1, dtype=np.float64)
     return lfilter([sd], [1.0, -phi], z, axis=0) + decay[:, None] * x0[None]
 
 
@@ -365,10 +369,14 @@ def controlled_signals(
         perturb = control.perturb or 0.0
         info |= {"kp": control.kp, "kd": control.kd, "perturb": perturb, "servos": converted}
 
+        last = [None]  # the perturbation continues across rollout chunks
+
         def inputs(start, m):
             u = np.broadcast_to(u0, (m, model.nu)).copy()
             if perturb:
-                u += gauss_markov(jax.random.fold_in(key, start), m, model.nu, perturb, 0.05, scene.timestep)
+                x = gauss_markov(jax.random.fold_in(key, start), m, model.nu, perturb, 0.05, scene.timestep, last[0])
+                last[0] = x[-1]
+                u += x
             return u
     elif control.kind == "file":
         t_rows, u_rows = control.table

@@ -170,3 +170,18 @@ def test_hold_servo_statics_and_the_keyframe_ctrl_as_feed_forward(tmp_path):
             d.ctrl[:] = u0
             mujoco.mj_step(m, d)
         assert abs(d.qpos[0] - want) < 1e-6, (ctrl, d.qpos[0], want)
+
+
+def test_gauss_markov_blocks_continue_one_another():
+    # x_{k+1} = phi x_k + sqrt(1 - phi^2) std z_k, the second block starting from the first's end.
+    a = C.gauss_markov(jax.random.key(3), 100, 2, 1.0, 0.5, 0.01)
+    b = C.gauss_markov(jax.random.key(4), 100, 2, 1.0, 0.5, 0.01, x0=a[-1])
+    phi = np.exp(-0.02)
+    sd = np.sqrt(1 - phi**2)
+    z = np.asarray(jax.random.normal(jax.random.split(jax.random.key(4))[1], (100, 2)))
+    want = np.empty_like(b)
+    x = a[-1]
+    for k in range(100):
+        x = phi * x + sd * z[k]
+        want[k] = x
+    assert np.abs(b - want).max() < 1e-12
