@@ -11,7 +11,9 @@
   the servo's ``forcerange``. The servo is part of the model (MuJoCo's affine bias), so the physics
   stays in ``mujoco.rollout`` and the implicit integrators treat the damping implicitly.
   Actuators that are already position servos keep the keyframe's ``ctrl`` as target (or the joint's
-  keyframe position when the keyframe has no ``ctrl``). ``perturb`` adds a small Gauss-Markov
+  keyframe position when the keyframe has no ``ctrl``). A keyframe whose motor ``ctrl`` equals its
+  joint positions (as some Menagerie keyframes do, for a position controller on top) gives targets,
+  not torques: no feed-forward then. ``perturb`` adds a small Gauss-Markov
   perturbation to every input (a robot that stands still and vibrates).
 - ``hover``: a multirotor's thrusters (site actuators) driven by a closed loop, evaluated at every
   physics step: a PD on the position of the free root body toward a set point that wanders by a
@@ -150,6 +152,12 @@ def servo_model(scene: Scene, kp: float, kd: float) -> tuple[mujoco.MjModel, np.
     has_ctrl = bool(np.any(key_ctrl))
     u0 = key_ctrl.copy()
     converted = 0
+    feed = key_ctrl.copy()
+    # Some models' keyframes hold the joint angles in ctrl even for torque motors (meant for a
+    # position controller on top): that ctrl is a pose, not a feed-forward torque.
+    motor_q = _motor_joints(model, data)
+    if motor_q and has_ctrl and all(abs(key_ctrl[i] - q) <= 1e-9 * max(1.0, abs(q)) for i, q in motor_q.items()):
+        feed[list(motor_q)] = 0.0
     for i in range(model.nu):
         if int(model.actuator_trntype[i]) != mujoco.mjtTrn.mjTRN_JOINT:
             continue
@@ -181,10 +189,28 @@ def servo_model(scene: Scene, kp: float, kd: float) -> tuple[mujoco.MjModel, np.
             model.actuator_biastype[i] = mujoco.mjtBias.mjBIAS_AFFINE
             model.actuator_biasprm[i, :] = 0.0
             # MuJoCo's affine bias reads the actuator's length and velocity, gear * q and gear * qdot.
-            model.actuator_biasprm[i, :3] = (g0 * key_ctrl[i], -kp / gear**2, -kd / gear**2)
+            model.actuator_biasprm[i, :3] = (g0 * feed[i], -kp / gear**2, -kd / gear**2)
             u0[i] = q_key
             converted += 1
     return model, u0, converted
+
+
+def _motor_joints(model: mujoco.MjModel, data: mujoco.MjData) -> dict[int, float]:
+    """``{actuator: keyframe joint position}`` of the torque motors on hinge and slide joints."""
+    out = {}
+    for i in range(model.nu):
+        if int(model.actuator_trntype[i]) != mujoco.mjtTrn.mjTRN_JOINT:
+            continue
+        j = int(model.actuator_trnid[i, 0])
+        if int(model.jnt_type[j]) not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            continue
+        if (
+            int(model.actuator_gaintype[i]) == mujoco.mjtGain.mjGAIN_FIXED
+            and int(model.actuator_biastype[i]) == mujoco.mjtBias.mjBIAS_NONE
+            and int(model.actuator_dyntype[i]) == mujoco.mjtDyn.mjDYN_NONE
+        ):
+            out[i] = float(data.qpos[model.jnt_qposadr[j]])
+    return out
 
 
 # --------------------------------------------------------------------------------------------- hover

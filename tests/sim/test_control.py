@@ -161,7 +161,9 @@ def test_hold_servo_statics_and_the_keyframe_ctrl_as_feed_forward(tmp_path):
 
     tau = lambda q: 1.0 * 9.81 * 0.15 * np.cos(q)  # noqa: E731
     kp = 100.0
-    for ctrl, want in ((-tau(0.1) / 2, 0.1), (0.0, 0.1 + brentq(lambda d: kp * d - tau(0.1 + d), 0, 1))):
+    sag = 0.1 + brentq(lambda d: kp * d - tau(0.1 + d), 0, 1)
+    # A keyframe ctrl equal to the joint's position is a pose, not a torque: no feed-forward.
+    for ctrl, want in ((-tau(0.1) / 2, 0.1), (0.0, sag), (0.1, sag)):
         s = model(ctrl)  # the motor's gear 2: a ctrl of -tau/2 is a torque of -tau
         m, u0, converted = C.servo_model(s, kp, 2.0)
         assert converted == 1 and u0.tolist() == [0.1]
