@@ -145,3 +145,20 @@ def test_a_scene_without_a_free_body_is_refused():
         T.trajectory_signals(load_scene("pendulum"), tr, 10.0, 5)
     with pytest.raises(ValueError, match=r"spans 9 s, 91 samples at 10 Hz; 200 samples"):
         T.trajectory_signals(load_scene(T.rig_spec()), tr, 10.0, 200)
+
+
+def test_the_specific_force_error_falls_as_h_to_the_fourth():
+    # The documented bound |f'' - s''| <= C h^4 max|f^(6)|: halving the row spacing of a fast
+    # circle (W = 3 rad/s, h W = 0.15 and 0.075) divides the accelerometer's error by about 2^4.
+    radius, w = 1.0, 3.0
+    errs = []
+    for h in (0.05, 0.025):
+        t = np.arange(0.0, 12.0 + 1e-9, h)
+        p = np.column_stack([radius * np.cos(w * t), radius * np.sin(w * t), 0 * t])
+        q = np.tile([1.0, 0, 0, 0], (t.size, 1))
+        got, ts = _run(load_scene(T.rig_spec()), t, p, q)
+        want = np.column_stack([-(w**2) * radius * np.cos(w * ts), -(w**2) * radius * np.sin(w * ts), G + 0 * ts])
+        mid = (ts > 2.0) & (ts < ts[-1] - 2.0)
+        errs.append(np.abs(got[mid, 3:] - want[mid]).max())
+    order = np.log2(errs[0] / errs[1])
+    assert 3.5 < order < 4.5, (errs, order)
