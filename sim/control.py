@@ -19,10 +19,13 @@
   physics step: a PD on the position of the free root body toward a set point that wanders by a
   Gauss-Markov process (``perturb`` metres, ``tau`` 2 s: small random manoeuvres, and the yaw by
   ``perturb`` rad), a geometric attitude controller (Lee et al. 2010:
-  ``tau = J (-kR e_R - kw w) + w x J w``), and the thrust allocation
-  ``u = argmin |B u - w|`` clipped to ``ctrlrange``, where ``B`` (6 x nu) is each actuator's
-  body-frame wrench per unit input from its site, gear and gain, and the weight ``m g`` (the root's
-  subtree mass less gravity compensation). The keyframe's ``ctrl`` is not needed.
+  ``tau = J (-kR e_R - kw w) + w x J w``; natural frequencies 0.5 Hz position, 4 Hz roll and pitch,
+  1 Hz yaw, all critically damped), and the thrust allocation ``u = B^+ w`` (least squares)
+  clipped to ``ctrlrange``, where ``B`` (6 x nu) is each actuator's body-frame wrench per unit
+  input from its site, gear and gain, and the weight ``m g`` (the root's subtree mass less gravity
+  compensation); the yaw torque is scaled down as far as needed to keep the inputs in range
+  (thrust, roll and pitch first). The keyframe's ``ctrl`` is not needed. Cost: a Python controller
+  call per physics step (about 20x ``mj_step`` on a small quadrotor).
 - a CSV file: recorded inputs, header ``t`` then one column per actuator (the actuators' names in
   any order, or exactly ``nu`` columns in the model's order); held from each row's ``t`` (s, from
   the start of the simulation, settling included) to the next (a zero-order hold, as a digital
@@ -67,7 +70,8 @@ class Control:
     """Correlation time (s) of the perturbation (``hover``'s set point; ``hold`` uses 0.05 s)."""
     settle: float = 0.0
     kp: float = 100.0
-    """``hold``: servo stiffness per joint (N m/rad on hinges, N/m on slides)."""
+    """``hold``: servo stiffness per joint (N m/rad on hinges, N/m on slides). 100 keeps the 11 kg
+    test quadruped's trunk within 1 cm of its keyframe height (a Go2-class robot)."""
     kd: float = 2.0
     """``hold``: servo damping per joint (N m s/rad, N s/m)."""
     table: tuple[np.ndarray, np.ndarray] | None = field(default=None, compare=False, repr=False)
