@@ -7,8 +7,6 @@ import jax.numpy as jnp
 from jax.scipy.special import gammainc, gammaln, ndtri
 from jaxtyping import Array, ArrayLike
 
-jax.config.update("jax_enable_x64", True)
-
 _NEWTON_STEPS = 60
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from .core import scales
 from .wavelet_variance import integrate_kernels
 
 
@@ -29,7 +30,7 @@ def model_wv_covariance(
     density of the model's first difference (see ``NoiseProcess.difference_spectrum``)."""
     n_grid = n
     s_d = difference_spectrum(jnp.arange(n_grid // 2 + 1) / n_grid)
-    g0 = jnp.square(2.0 ** jnp.arange(1, levels + 1)) / 16.0 * s_d[0]
+    g0 = jnp.square(scales(levels)) / 16.0 * s_d[0]
     c_mat = integrate_kernels(s_d, n_grid, levels) + jnp.outer(g0, g0) / n_grid
-    n_coef = n - 2.0 ** jnp.arange(1, levels + 1) + 1.0
+    n_coef = n - scales(levels) + 1.0
     return 2.0 * c_mat / jnp.maximum(n_coef[:, None], n_coef[None, :]) / eff

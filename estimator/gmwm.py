@@ -35,27 +35,24 @@ from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
 from sim.imu_models import NoiseModel, check_freq
 
+from .core import at_boundary, floor_cov, masked_wv
 from .covariance import model_wv_covariance
 from .gof import gof_p_value
-from .layout import LOG_BETA_DT_RANGE, Layout, layout_of
+from .layout import Layout, layout_of
+from .robust import DEFAULT_EFF
 from .starts import grid_starts, subsets
 from .wavelet_variance import (
     WaveletVariance,
-    _assemble,
-    _check_series,
+    assemble_wv,
     check_levels,
+    check_series,
     robust_constants,
 )
-
-jax.config.update("jax_enable_x64", True)
 
 WEIGHTINGS = ("diag", "full")
 STATIONARY_TOL = 1e-8
 """A fit counts as converged when a Gauss-Newton step would lower its objective by less than this
 (relative to 1 + objective), or when Levenberg-Marquardt met its own tolerance."""
-BOUNDARY_SHARE = 1e-6
-"""A component whose share of the fitted WV is below this at every scale is at its boundary
-(amplitude zero): the data do not support it."""
 
 
 def whitening(cov: Float[Array, "J J"], weighting: str) -> Float[Array, "J J"]:
@@ -71,8 +68,7 @@ def whitening(cov: Float[Array, "J J"], weighting: str) -> Float[Array, "J J"]:
 def _residual(u, args):
     layout, nu_hat, whiten, tau, mask, lower = args
     u = jnp.maximum(u, lower)
-    nu = jnp.sum(mask[:, None] * layout.component_wv(u, tau), axis=0)
-    return whiten @ (nu_hat - nu)
+    return whiten @ (nu_hat - masked_wv(layout, u, tau, mask))
 
 
 def _level_tables(k: int):
@@ -111,20 +107,22 @@ def pilot_covariance(layout: Layout, nu_hat, tau, n: int, eff: float) -> Float[A
     grid_u, _, _ = grid_starts(layout, nu_hat, jnp.diag(jnp.sqrt(eta / 2.0) / nu_hat), tau, 1)
     pilot = NoiseModel(layout.components(grid_u[-1, 0]))
     cov = model_wv_covariance(pilot.difference_spectrum, n, tau.shape[0], eff)
-    # A floor of (1e-7 nu_hat)^2 on the variances keeps the weights finite for a noiseless
-    # series (a pure drift has an exact WV and a zero covariance); it is far below any real noise.
-    return cov + jnp.diag(jnp.square(1e-7 * nu_hat))
+    return floor_cov(cov, nu_hat)  # finite weights also for a noiseless series (estimator.core.COV_FLOOR)
 
 
 @partial(jax.jit, static_argnames=("layout", "weighting", "n_starts", "max_steps", "rtol", "n", "eff"))
-def _fit_core(
+def fit_core(
     nu_hat, tau, layout: Layout, weighting: str, n_starts: int, max_steps: int, rtol: float, n: int, eff: float
 ):
+    """The estimator's compiled core: the pilot weighting (:func:`pilot_covariance`), grid + NNLS
+    starts and Levenberg-Marquardt on every sub-model of ``layout`` in order of size (see the module
+    docstring). Returns ``(core, whiten, cov)``: the fits of all sub-models (``core.u[-1]`` the full
+    model's), ``W`` and ``V``. Traceable and vmappable over ``nu_hat``."""
     cov = pilot_covariance(layout, nu_hat, tau, n, eff)
     whiten = whitening(cov, weighting)
     k = layout.n_components
     masks, lv_idx, lv_sub = _level_tables(k)
-    owner = jnp.asarray([c for c, (a, b) in enumerate(layout.slices) for _ in range(a, b)])
+    owner = jnp.asarray(layout.owner)
     grid_u, _, template = grid_starts(layout, nu_hat, whiten, tau, n_starts)
     solver = optx.LevenbergMarquardt(rtol=rtol, atol=rtol)
     # Amplitudes may not fall below 1e-6 of the start's floor (a share of ~1e-16 of the WV): a
@@ -209,7 +207,7 @@ class GMWMFit(eqx.Module):
         converged: Levenberg-Marquardt met its tolerance on the best start.
         num_steps: its number of steps.
         at_boundary: per component, whether it was driven to its boundary (a share of the fitted
-            WV below ``BOUNDARY_SHARE`` at every scale, or a GM correlation time at its clamp).
+            WV below ``estimator.core.BOUNDARY_SHARE`` at every scale, or a GM correlation time at its clamp).
         theoretical_wv, component_wv: the fitted WV and each component's, at ``wv.scales``.
         submodel_objective: the objective of every sub-model (masks in ``submodel_masks``).
         cov: V, the covariance of nu_hat that the weighting inverts.
@@ -274,17 +272,14 @@ class GMWMFit(eqx.Module):
         }
 
 
-def _finish(core: _Core, whiten, cov, wv: WaveletVariance, layout: Layout, freq, weighting: str) -> GMWMFit:
+def finish_fit(core: _Core, whiten, cov, wv: WaveletVariance, layout: Layout, freq, weighting: str) -> GMWMFit:
+    """The :class:`GMWMFit` of the full model from :func:`fit_core`'s output: boundary flags
+    (:func:`estimator.core.at_boundary`), goodness of fit, fitted WV. Traceable."""
     u = core.u[-1]
     tau = wv.scales
     comp_wv = layout.component_wv(u, tau)
     total = jnp.sum(comp_wv, axis=0)
-    share = jnp.max(comp_wv / total[None, :], axis=1)
-    edge = share < BOUNDARY_SHARE
-    if layout.gm:
-        lb = u[jnp.asarray(layout.gm_log_beta_dt)]
-        gm_edge = (lb <= LOG_BETA_DT_RANGE[0] + 1e-9) | (lb >= LOG_BETA_DT_RANGE[1] - 1e-9)
-        edge = edge.at[jnp.asarray(layout.gm)].set(edge[jnp.asarray(layout.gm)] | gm_edge)
+    edge = at_boundary(layout, u, comp_wv)
     jac = jax.jacfwd(lambda v: jnp.sum(layout.component_wv(v, tau), axis=0))(u)
     p_value, h = gof_p_value(core.objective[-1], jac, whiten, cov)
     return GMWMFit(
@@ -325,12 +320,12 @@ def _check_args(model, weighting, levels: int, n_starts: int) -> Layout:
 
 @eqx.filter_jit
 def _fit_wv(wv: WaveletVariance, layout: Layout, freq, weighting, n_starts, max_steps, rtol) -> GMWMFit:
-    core, whiten, cov = _fit_core(wv.nu2, wv.scales, layout, weighting, n_starts, max_steps, rtol, wv.n, wv.eff)
-    return _finish(core, whiten, cov, wv, layout, freq, weighting)
+    core, whiten, cov = fit_core(wv.nu2, wv.scales, layout, weighting, n_starts, max_steps, rtol, wv.n, wv.eff)
+    return finish_fit(core, whiten, cov, wv, layout, freq, weighting)
 
 
 def _fit_series(x, layout, freq, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol) -> GMWMFit:
-    wv = _assemble(x, levels, robust, c, delivered, False, jnp.float64)
+    wv = assemble_wv(x, levels, robust, c, delivered, False, jnp.float64)
     return _fit_wv(wv, layout, freq, weighting, n_starts, max_steps, rtol)
 
 
@@ -353,7 +348,7 @@ def fit(
     freq: float,
     *,
     robust: bool = False,
-    eff: float = 0.6,
+    eff: float = DEFAULT_EFF,
     weighting: str = "diag",
     levels: int | None = None,
     n_starts: int = 4,
@@ -373,7 +368,7 @@ def fit(
         wv = x_or_wv
         f, layout, _, _, _ = _prepare(model, freq, wv.n, wv.levels, False, eff, weighting, n_starts)
         return _fit_wv(wv, layout, f, weighting, n_starts, max_steps, rtol)
-    x = _check_series(x_or_wv)
+    x = check_series(x_or_wv)
     f, layout, levels, c, delivered = _prepare(model, freq, x.shape[0], levels, robust, eff, weighting, n_starts)
     return _fit_one(x, layout, f, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol)
 
@@ -384,7 +379,7 @@ def fit_many(
     freq: float,
     *,
     robust: bool = False,
-    eff: float = 0.6,
+    eff: float = DEFAULT_EFF,
     weighting: str = "diag",
     levels: int | None = None,
     n_starts: int = 4,

@@ -43,17 +43,13 @@ from jaxtyping import Array, Bool, Float, PRNGKeyArray
 
 from sim.imu_models import NoiseModel
 
+from .core import floor_cov, masked_wv, scales
 from .covariance import model_wv_covariance
-from .gmwm import GMWMFit, _finish, _fit_core, whitening
+from .gmwm import GMWMFit, finish_fit, fit_core, whitening
 from .layout import Layout, layout_of
-from .robust import biweight_tuning
-from .wavelet_variance import _wv_core, wv_from_nu
-
-jax.config.update("jax_enable_x64", True)
+from .wavelet_variance import tuning_of, wv_core, wv_from_nu
 
 BOOTSTRAP_METHODS = ("normal", "percentile", "basic")
-COV_FLOOR = 1e-7
-"""The floor ``(COV_FLOOR nu_hat)^2`` on the variances of nu_hat, as in the fit's weighting."""
 SIM_SAMPLES_PER_BATCH = 2**23
 """The bootstrap simulates ``max(1, SIM_SAMPLES_PER_BATCH // N)`` series at a time (a vmapped
 chunk inside ``lax.map``): about 64 MB per temporary array at any N."""
@@ -123,6 +119,7 @@ def _from_est_links(layout: Layout, lk: Array) -> Array:
 
 
 def _param_owner(layout: Layout, which: str) -> Array:
+    """The component of every estimated (``which="est"``, the same as ``layout.owner``) or KF link."""
     est, kf = link_names(layout)
     return jnp.asarray([i for i, _ in (est if which == "est" else kf)])
 
@@ -206,18 +203,13 @@ def _intervals(layout, l_est, se_est, l_kf, se_kf, valid, level, method, lo_hi=N
 # asymptotic intervals
 
 
-def masked_wv(layout: Layout, u, tau, mask) -> Float[Array, " J"]:
-    """``nu(u) = sum_k mask_k nu_k(u_k)``: the WV of the sub-model ``mask`` of ``layout``."""
-    return jnp.sum(mask[:, None] * layout.component_wv(u, tau), axis=0)
-
-
 QN_CUMULANT = -1.2
 """``144 kappa_4(Y)`` for Y ~ U(0, 1) (``kappa_4 = -1/120``): see :func:`model_covariance`."""
 
 
 def model_covariance(layout: Layout, u, mask, nu_hat, n: int, eff: float) -> Float[Array, "J J"]:
     """``V``: the covariance of nu_hat under the sub-model ``mask`` at the parameters ``u``, floored
-    at ``(COV_FLOOR nu_hat)^2`` on the diagonal like the fit's weighting.
+    at ``(COV_FLOOR nu_hat)^2`` on the diagonal like the fit's weighting (:func:`estimator.core.floor_cov`).
 
     The Gaussian part is :func:`estimator.covariance.model_wv_covariance`. Quantization noise is
     not Gaussian: with ``W_{j,t} = sum_k a_{j,k} Y_{t-k}`` its wavelet coefficients, the fourth
@@ -238,11 +230,11 @@ def model_covariance(layout: Layout, u, mask, nu_hat, n: int, eff: float) -> Flo
     levels = nu_hat.shape[0]
     cov = model_wv_covariance(spectrum, n, levels, eff)
     if "QN" in layout.kinds and eff == 1.0:
-        tau = 2.0 ** jnp.arange(1, levels + 1)
+        tau = scales(levels)
         nu_qn = sum(m * c.theoretical_wv(tau) for m, c in zip(mask, comps, strict=True) if c.kind == "QN")
         n_coef = n - tau + 1.0
         cov = cov + QN_CUMULANT * jnp.outer(nu_qn, nu_qn) / jnp.maximum(n_coef[:, None], n_coef[None, :])
-    return cov + jnp.diag(jnp.square(COV_FLOOR * nu_hat))
+    return floor_cov(cov, nu_hat)
 
 
 def pinv_columns(a: Float[Array, "J p"], rcond: float = 1e-10) -> Float[Array, "p J"]:
@@ -261,7 +253,7 @@ def sandwich(layout: Layout, u, mask, tau, whiten, cov) -> Float[Array, "p p"]:
     return a_pinv @ (whiten @ cov @ whiten.T) @ a_pinv.T
 
 
-def _asymptotic_links(layout: Layout, u, mask, tau, whiten, cov, freq):
+def asymptotic_links(layout: Layout, u, mask, tau, whiten, cov, freq):
     """Link values and their delta-method standard errors."""
     var_u = sandwich(layout, u, mask, tau, whiten, cov)
     l_est, l_kf = links(layout, u, freq)
@@ -276,7 +268,7 @@ def _asymptotic_core(u, nu_hat, tau, pilot_cov, at_boundary, freq, layout, weigh
     mask = jnp.ones(layout.n_components)
     whiten = whitening(pilot_cov, weighting)
     cov = model_covariance(layout, u, mask, nu_hat, n, eff)
-    l_est, se_est, l_kf, se_kf = _asymptotic_links(layout, u, mask, tau, whiten, cov, freq)
+    l_est, se_est, l_kf, se_kf = asymptotic_links(layout, u, mask, tau, whiten, cov, freq)
     return _intervals(layout, l_est, se_est, l_kf, se_kf, ~at_boundary, level, "asymptotic")
 
 
@@ -329,7 +321,7 @@ def simulate_wv(model: NoiseModel, keys: PRNGKeyArray, n: int, levels: int, robu
     ``SIM_SAMPLES_PER_BATCH``)."""
 
     def one(k):
-        return _wv_core(model.simulate(k, n), levels, robust, c, jnp.float64)
+        return wv_core(model.simulate(k, n), levels, robust, c, jnp.float64)
 
     chunk = max(1, min(keys.shape[0], SIM_SAMPLES_PER_BATCH // n))
     return jax.lax.map(one, keys, batch_size=chunk)
@@ -344,13 +336,13 @@ def refit_batch_size(b: int) -> int:
 
 def refit_wv(nu_star, tau, layout: Layout, weighting: str, n: int, eff: float, n_starts=4, max_steps=64, rtol=1e-8,
              batch_size: int | None = None):
-    """The estimator's core (:func:`estimator.gmwm._fit_core`: pilot weighting, grid + NNLS
+    """The estimator's core (:func:`estimator.gmwm.fit_core`: pilot weighting, grid + NNLS
     starts, every sub-model, Levenberg-Marquardt) over a batch of wavelet variances: vmapped,
     in chunks of ``batch_size`` (default :func:`refit_batch_size`) inside one ``lax.map``."""
     size = refit_batch_size(nu_star.shape[0]) if batch_size is None else batch_size
 
     def one(nu):
-        return _fit_core(nu, tau, layout, weighting, n_starts, max_steps, rtol, n, eff)
+        return fit_core(nu, tau, layout, weighting, n_starts, max_steps, rtol, n, eff)
 
     if size >= nu_star.shape[0]:
         return jax.vmap(one)(nu_star)
@@ -361,11 +353,11 @@ def fits_of_wv(nu_star, layout: Layout, freq, weighting: str, n: int, robust: bo
                n_starts=4, max_steps=64, rtol=1e-8) -> GMWMFit:
     """Full :class:`GMWMFit` results (boundary flags, p-values, ...) of a batch of wavelet
     variances (B x J), the estimator's core vmapped: what ``fit_many`` returns for the series."""
-    tau = 2.0 ** jnp.arange(1, nu_star.shape[-1] + 1)
+    tau = scales(nu_star.shape[-1])
 
     def one(nu):
-        core, whiten, cov = _fit_core(nu, tau, layout, weighting, n_starts, max_steps, rtol, n, eff)
-        return _finish(core, whiten, cov, wv_from_nu(nu, n, robust, eff), layout, freq, weighting)
+        core, whiten, cov = fit_core(nu, tau, layout, weighting, n_starts, max_steps, rtol, n, eff)
+        return finish_fit(core, whiten, cov, wv_from_nu(nu, n, robust, eff), layout, freq, weighting)
 
     return jax.vmap(one)(nu_star)
 
@@ -374,18 +366,18 @@ def fits_of_wv(nu_star, layout: Layout, freq, weighting: str, n: int, robust: bo
     jax.jit,
     static_argnames=("layout", "weighting", "n", "levels", "robust", "eff", "b", "n_starts", "max_steps", "rtol"),
 )
-def _bootstrap_core(key, u, freq, c, layout, weighting, n, levels, robust, eff, b, n_starts, max_steps, rtol):
+def bootstrap_core(key, u, freq, c, layout, weighting, n, levels, robust, eff, b, n_starts, max_steps, rtol):
     model = NoiseModel(layout.components(u))
     keys = jax.random.split(key, b)
     nu_star = simulate_wv(model, keys, n, levels, robust, c)
-    tau = 2.0 ** jnp.arange(1, levels + 1)
+    tau = scales(levels)
     core, _, _ = refit_wv(nu_star, tau, layout, weighting, n, eff, n_starts, max_steps, rtol)
     u_star = core.u[:, -1]
     l_est, l_kf = jax.vmap(lambda v: links(layout, v, freq))(u_star)
     return l_est, l_kf, core.objective[:, -1], core.converged[:, -1], nu_star
 
 
-def _bootstrap_intervals(layout, l_hat_est, l_hat_kf, l_est, l_kf, valid, level, method):
+def bootstrap_intervals(layout, l_hat_est, l_hat_kf, l_est, l_kf, valid, level, method):
     """Bootstrap intervals from the B refitted links (finite ones only)."""
 
     def stats(lb, lh):
@@ -438,13 +430,13 @@ def bootstrap(
         key = jax.random.key(key)
     layout = layout_of(res.kinds)
     wv = res.wv
-    c = biweight_tuning(wv.eff) if wv.robust else jnp.float64(jnp.inf)
-    l_est, l_kf, obj, conv, nu_star = _bootstrap_core(
+    c = tuning_of(wv)
+    l_est, l_kf, obj, conv, nu_star = bootstrap_core(
         key, res.u, res.freq, c, layout, res.weighting, wv.n, wv.levels, wv.robust, wv.eff, b,
         n_starts, max_steps, rtol,
     )
     l_hat_est, l_hat_kf = links(layout, res.u, res.freq)
-    intervals = _bootstrap_intervals(layout, l_hat_est, l_hat_kf, l_est, l_kf, ~res.at_boundary, level, method)
+    intervals = bootstrap_intervals(layout, l_hat_est, l_hat_kf, l_est, l_kf, ~res.at_boundary, level, method)
     p_value = (1.0 + jnp.sum(obj >= res.objective)) / (b + 1.0)
     return Bootstrap(intervals, p_value, obj, l_est, l_kf, nu_star, conv)
 

@@ -47,6 +47,11 @@ class Layout:
         return self.slices[-1][1]
 
     @functools.cached_property
+    def owner(self) -> tuple[int, ...]:
+        """The component index of every entry of ``u`` (``u[i]`` belongs to component ``owner[i]``)."""
+        return tuple(c for c, (a, b) in enumerate(self.slices) for _ in range(a, b))
+
+    @functools.cached_property
     def amplitude(self) -> tuple[int, ...]:
         """The index in ``u`` of each component's log-amplitude."""
         return tuple(s + c.amplitude_index for c, (s, _) in zip(self.classes, self.slices, strict=True))

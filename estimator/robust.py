@@ -24,7 +24,8 @@ import jax.numpy as jnp
 from jax.scipy.special import erf
 from jaxtyping import Array, ArrayLike
 
-jax.config.update("jax_enable_x64", True)
+DEFAULT_EFF = 0.6
+"""The Gaussian efficiency asked of the robust estimator by default (c = 4.40; see the module docstring)."""
 
 
 def truncated_normal_moments(c: ArrayLike, kmax: int) -> Array:

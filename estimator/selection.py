@@ -51,22 +51,20 @@ from jaxtyping import Array, ArrayLike, PRNGKeyArray
 
 from sim.imu_models import PROCESSES, NoiseModel, check_freq, parse_model
 
-from .gmwm import BOUNDARY_SHARE, WEIGHTINGS, _fit_core
+from .core import at_boundary, masked_wv, scales
+from .gmwm import WEIGHTINGS, fit_core
 from .gof import gof_p_value
 from .inference import (
-    _asymptotic_links,
+    asymptotic_links,
     link_names,
-    masked_wv,
     model_covariance,
     refit_wv,
     simulate_wv,
 )
-from .layout import LOG_BETA_DT_RANGE, Layout, layout_of
-from .robust import biweight_tuning
+from .layout import Layout, layout_of
+from .robust import DEFAULT_EFF
 from .starts import subsets
-from .wavelet_variance import WaveletVariance, _check_series, check_levels, robust_constants, wavelet_variance
-
-jax.config.update("jax_enable_x64", True)
+from .wavelet_variance import WaveletVariance, check_levels, check_series, robust_constants, tuning_of, wavelet_variance
 
 CRITERIA = ("asymptotic", "bootstrap")
 MAX_GM = 3
@@ -84,7 +82,7 @@ def default_candidates(max_gm: int = MAX_GM) -> list[tuple[str, ...]]:
             kinds = ("WN",) * wn + ("QN",) * qn + ("GM",) * g + ("RW",) * rw + ("DR",) * dr
             if kinds:
                 out.append(kinds)
-    return sorted(out, key=lambda k: (_n_params(k), "+".join(k)))
+    return sorted(out, key=lambda k: (count_params(k), "+".join(k)))
 
 
 def parse_candidates(specs) -> list[tuple[str, ...]]:
@@ -102,7 +100,8 @@ def parse_candidates(specs) -> list[tuple[str, ...]]:
     return out
 
 
-def _n_params(kinds) -> int:
+def count_params(kinds) -> int:
+    """p, the number of parameters of the model with these kinds."""
     return sum(PROCESSES[k].n_params for k in kinds)
 
 
@@ -115,7 +114,7 @@ def union_of(candidates) -> tuple[str, ...]:
     return tuple(kinds)
 
 
-def _equivalent_masks(union: tuple[str, ...], candidates) -> tuple[tuple[int, ...], ...]:
+def equivalent_masks(union: tuple[str, ...], candidates) -> tuple[tuple[int, ...], ...]:
     """For each candidate, the indices (in :func:`subsets` order) of the union's sub-models with
     exactly its kinds, padded by repetition to a common width."""
     masks = subsets(len(union))
@@ -128,17 +127,9 @@ def _equivalent_masks(union: tuple[str, ...], candidates) -> tuple[tuple[int, ..
 
 
 def _boundary(layout: Layout, u, tau, mask):
-    """Per component of the union: at its boundary within the sub-model ``mask`` (share of the
-    fitted WV below ``BOUNDARY_SHARE`` at every scale, or a GM correlation time at its clamp)."""
-    comp = mask[:, None] * layout.component_wv(u, tau)
-    share = jnp.max(comp / jnp.sum(comp, axis=0)[None, :], axis=1)
-    edge = share < BOUNDARY_SHARE
-    if layout.gm:
-        gm = jnp.asarray(layout.gm)
-        lb = u[jnp.asarray(layout.gm_log_beta_dt)]
-        clamp = (lb <= LOG_BETA_DT_RANGE[0] + 1e-9) | (lb >= LOG_BETA_DT_RANGE[1] - 1e-9)
-        edge = edge.at[gm].set(edge[gm] | clamp)
-    return edge & (mask > 0)
+    """Per component of the union: at its boundary within the sub-model ``mask`` (the fit's rule,
+    :func:`estimator.core.at_boundary`, on the sub-model's WV); False outside the sub-model."""
+    return at_boundary(layout, u, mask[:, None] * layout.component_wv(u, tau)) & (mask > 0)
 
 
 def objective_sensitivity(layout: Layout, u, mask, nu_hat, tau, whiten):
@@ -251,7 +242,7 @@ def pick_fits(layout: Layout, u_all, obj_all, nu_hat, tau, whiten, eq, counts):
 
 
 @partial(jax.jit, static_argnames=("layout", "eq", "counts", "n", "eff", "level"))
-def _candidates_core(u_all, obj_all, nu_hat, tau, whiten, freq, layout, eq, counts, n, eff, level):
+def candidates_core(u_all, obj_all, nu_hat, tau, whiten, freq, layout, eq, counts, n, eff, level):
     u_c, obj_c, mask_c = pick_fits(layout, u_all, obj_all, nu_hat, tau, whiten, jnp.asarray(eq), jnp.asarray(counts))
     full = jnp.ones(layout.n_components)
     cov_union = model_covariance(layout, u_all[-1], full, nu_hat, n, eff)
@@ -262,20 +253,16 @@ def _candidates_core(u_all, obj_all, nu_hat, tau, whiten, freq, layout, eq, coun
         jac = jax.jacfwd(lambda v: masked_wv(layout, v, tau, mask))(u)
         p_value, _ = gof_p_value(obj, jac, whiten, cov_union)
         sens, rank = objective_sensitivity(layout, u, mask, nu_hat, tau, whiten)
-        p = jnp.sum(mask[_owner(layout)])
+        p = jnp.sum(mask[jnp.asarray(layout.owner)])
         trace = 2.0 * jnp.trace(omega @ jac @ sens @ cov_union)
         own_cov = model_covariance(layout, u, mask, nu_hat, n, eff)
-        lk = _asymptotic_links(layout, u, mask, tau, whiten, own_cov, freq)
+        lk = asymptotic_links(layout, u, mask, tau, whiten, own_cov, freq)
         return p_value, trace, 2.0 * (p - rank), _boundary(layout, u, tau, mask), lk
 
     p_value, trace, charge, edge, lk = jax.lax.map(per_candidate, (u_c, obj_c, mask_c), batch_size=8)
     z = jax.scipy.special.ndtri(0.5 + 0.5 * level)
     return dict(u=u_c, objective=obj_c, mask=mask_c, p_value=p_value, trace=trace, charge=charge,
                 at_boundary=edge, links=lk, z=z)
-
-
-def _owner(layout: Layout) -> Array:
-    return jnp.asarray([c for c, (a, b) in enumerate(layout.slices) for _ in range(a, b)])
 
 
 @partial(jax.jit, static_argnames=("layout", "eq", "counts", "weighting", "n", "levels", "robust", "eff", "b",
@@ -286,7 +273,7 @@ def _bootstrap_optimism(key, u_union, whiten, c, layout, eq, counts, weighting, 
     the union's fit and refitted (all sub-models) as one vmapped batch."""
     model = NoiseModel(layout.components(u_union))
     nu_star = simulate_wv(model, jax.random.split(key, b), n, levels, robust, c)
-    tau = 2.0 ** jnp.arange(1, levels + 1)
+    tau = scales(levels)
     core, _, _ = refit_wv(nu_star, tau, layout, weighting, n, eff, n_starts, max_steps, rtol)
     eq, counts = jnp.asarray(eq), jnp.asarray(counts)
 
@@ -312,7 +299,7 @@ def select(
     key: PRNGKeyArray | int = 0,
     max_gm: int = MAX_GM,
     robust: bool = False,
-    eff: float = 0.6,
+    eff: float = DEFAULT_EFF,
     weighting: str = "diag",
     levels: int | None = None,
     level: float = 0.95,
@@ -334,12 +321,9 @@ def select(
     cands = default_candidates(max_gm) if candidates is None else parse_candidates(candidates)
     if isinstance(x_or_wv, WaveletVariance):
         wv = x_or_wv
-        if wv.robust:
-            c = biweight_tuning(wv.eff)
-        else:
-            c = jnp.float64(jnp.inf)
+        c = tuning_of(wv)
     else:
-        x = _check_series(x_or_wv)
+        x = check_series(x_or_wv)
         levels = check_levels(x.shape[0], levels)
         c, _ = robust_constants(robust, eff, None)
         wv = wavelet_variance(x, robust=robust, eff=eff, levels=levels)
@@ -352,12 +336,12 @@ def select(
         )
     if criterion == "bootstrap" and (not isinstance(b, int) or b < 2):
         raise ValueError(f"the number of bootstrap replications B must be an integer >= 2, got {b!r}")
-    eq = _equivalent_masks(union, cands)
+    eq = equivalent_masks(union, cands)
     f = jnp.asarray(freq, dtype=jnp.float64)
     counts = tuple(tuple(float(cand.count(k)) for k in PROCESSES) for cand in cands)
     # the union's fit (all its sub-models) is the estimator's own compiled core, shared with gmwm fit
-    core, whiten, _ = _fit_core(wv.nu2, wv.scales, layout, weighting, n_starts, max_steps, rtol, wv.n, wv.eff)
-    out = _candidates_core(core.u, core.objective, wv.nu2, wv.scales, whiten, f, layout, eq, counts, wv.n, wv.eff,
+    core, whiten, _ = fit_core(wv.nu2, wv.scales, layout, weighting, n_starts, max_steps, rtol, wv.n, wv.eff)
+    out = candidates_core(core.u, core.objective, wv.nu2, wv.scales, whiten, f, layout, eq, counts, wv.n, wv.eff,
                            level)
     trace = out["trace"]
     if criterion == "bootstrap":
@@ -383,7 +367,7 @@ def dominance_wic(p, objective, optimism) -> list[float]:
 
 def _rank(cands, out, optimism, criterion, union, freq, wv, weighting, b) -> Selection:
     names = ["+".join(c) for c in cands]
-    p = [_n_params(c) for c in cands]
+    p = [count_params(c) for c in cands]
     opt = [float(v) for v in optimism]
     obj = [float(v) for v in out["objective"]]
     wic = dominance_wic(p, obj, opt)

@@ -25,9 +25,8 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float, Int
 
 from .chi2 import chi2_ppf
-from .robust import biweight_constants, biweight_scale, biweight_tuning
-
-jax.config.update("jax_enable_x64", True)
+from .core import n_coef, scales
+from .robust import DEFAULT_EFF, biweight_constants, biweight_scale, biweight_tuning
 
 
 def default_levels(n: int) -> int:
@@ -117,10 +116,10 @@ def _pyramid_levels(xc: Array, levels: int, per_level):
 
 
 @partial(jax.jit, static_argnames=("levels", "robust", "dtype"))
-def _wv_core(x: Array, levels: int, robust: bool, c: Array, dtype) -> Array:
+def wv_core(x: Array, levels: int, robust: bool, c: Array, dtype) -> Array:
     x = x.astype(jnp.float64) if dtype == jnp.float64 else x
     xc = (x - jnp.mean(x, dtype=jnp.float64)).astype(dtype)
-    scale2 = (2.0 ** jnp.arange(1, levels + 1)) ** 2
+    scale2 = scales(levels) ** 2
     if robust:
         a = biweight_constants(c)[0]
 
@@ -198,7 +197,7 @@ def integrate_kernels(spec: Array, n_fft: int, levels: int, chunk: int = 2**15) 
     valid = k <= k_max
     spec = jnp.where(valid, spec[jnp.minimum(k, n_fft // 2)], 0.0).reshape(n_chunks, chunk)
     f = (k / n_fft).reshape(n_chunks, chunk)
-    tau = 2.0 ** jnp.arange(1, levels + 1)
+    tau = scales(levels)
 
     def body(acc, fs):
         f_c, s_c = fs
@@ -232,7 +231,8 @@ def check_levels(n: int, levels: int | None) -> int:
     return levels
 
 
-def _check_series(x) -> Array:
+def check_series(x) -> Array:
+    """``x`` as a one-dimensional floating array, checked finite (a tracer passes unchecked)."""
     if isinstance(x, jax.core.Tracer):
         return x
     arr = jnp.asarray(x)
@@ -251,7 +251,7 @@ def wavelet_variance(
     x: ArrayLike,
     *,
     robust: bool = False,
-    eff: float = 0.6,
+    eff: float = DEFAULT_EFF,
     levels: int | None = None,
     cov: bool = False,
     tuning: float | None = None,
@@ -268,10 +268,10 @@ def wavelet_variance(
         tuning: the biweight constant c, overriding ``eff`` (e.g. the R packages' c = 4.9734).
         dtype: jnp.float32 runs the pyramid in single precision (sums still in float64).
     """
-    x = _check_series(x)
+    x = check_series(x)
     levels = check_levels(x.shape[0], levels)
     c, delivered = robust_constants(robust, eff, tuning)
-    return _assemble(x, levels, robust, c, delivered, cov, dtype)
+    return assemble_wv(x, levels, robust, c, delivered, cov, dtype)
 
 
 def robust_constants(robust: bool, eff: float, tuning: float | None) -> tuple[Array, float]:
@@ -289,6 +289,12 @@ def robust_constants(robust: bool, eff: float, tuning: float | None) -> tuple[Ar
     return c, float(biweight_constants(c)[1])
 
 
+def tuning_of(wv: WaveletVariance) -> Array:
+    """The biweight constant c that computed ``wv`` (from its delivered efficiency; inf when classic):
+    what a refit of simulated series needs to estimate their WV the same way."""
+    return biweight_tuning(wv.eff) if wv.robust else jnp.float64(jnp.inf)
+
+
 def ci_factors(n: int, levels: int, eff: float) -> tuple[Array, Array]:
     """``(eta / chi2_{0.975}(eta), eta / chi2_{0.025}(eta))``, ``eta_j = max(M_j / 2^j, 1) eff``:
     the factors that turn ``nu2`` into its 95% chi-square interval.
@@ -304,8 +310,8 @@ def ci_factors(n: int, levels: int, eff: float) -> tuple[Array, Array]:
 @lru_cache(maxsize=1024)
 def _ci_factors(n: int, levels: int, eff: float) -> tuple[Array, Array]:
     with jax.ensure_compile_time_eval():
-        scales = 2.0 ** jnp.arange(1, levels + 1)
-        eta = jnp.maximum((n - scales + 1.0) / scales, 1.0) * eff
+        tau = scales(levels)
+        eta = jnp.maximum((n - tau + 1.0) / tau, 1.0) * eff
         return eta / chi2_ppf(0.975, eta), eta / chi2_ppf(0.025, eta)
 
 
@@ -315,11 +321,11 @@ def wv_from_nu(nu2: Float[Array, " J"], n: int, robust: bool, eff: float, cov: A
     levels = nu2.shape[-1]
     low, high = ci_factors(n, levels, eff)
     return WaveletVariance(
-        scales=2.0 ** jnp.arange(1, levels + 1),
+        scales=scales(levels),
         nu2=nu2,
         ci_low=low * nu2,
         ci_high=high * nu2,
-        n_coef=n - 2 ** jnp.arange(1, levels + 1) + 1,
+        n_coef=n_coef(n, levels),
         cov=cov,
         n=n,
         robust=robust,
@@ -327,14 +333,14 @@ def wv_from_nu(nu2: Float[Array, " J"], n: int, robust: bool, eff: float, cov: A
     )
 
 
-def _assemble(x: Array, levels: int, robust: bool, c: Array, delivered: float, cov: bool, dtype) -> WaveletVariance:
+def assemble_wv(x: Array, levels: int, robust: bool, c: Array, delivered: float, cov: bool, dtype) -> WaveletVariance:
     """The traceable part of :func:`wavelet_variance` (usable under ``jit`` and ``vmap``)."""
     n = x.shape[0]
-    nu2 = _wv_core(x, levels, robust, c, dtype)
+    nu2 = wv_core(x, levels, robust, c, dtype)
     covariance = None
     if cov:
-        n_coef = n - 2 ** jnp.arange(1, levels + 1) + 1
+        m = n_coef(n, levels)
         c_mat = _gaussian_cov_core(x, levels)
-        overlap = 1.0 / jnp.maximum(n_coef[:, None], n_coef[None, :])
+        overlap = 1.0 / jnp.maximum(m[:, None], m[None, :])
         covariance = 2.0 * c_mat * overlap / delivered
     return wv_from_nu(nu2, n, robust, delivered, covariance)

@@ -16,8 +16,6 @@ from jaxtyping import Array, Float, PRNGKeyArray
 from .imu_models import NoiseModel
 from .imu_spec import CHANNELS, IMUSpec
 
-jax.config.update("jax_enable_x64", True)
-
 
 @eqx.filter_jit
 def _draw(models: tuple[NoiseModel | None, ...], key: PRNGKeyArray, n: int, signal=None) -> Float[Array, "6 n"]:

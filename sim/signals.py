@@ -28,9 +28,8 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 from tqdm.auto import tqdm
 
+from .imu_models import x64  # noqa: F401  (float64: this path does not go through the noise models)
 from .scene import Scene
-
-jax.config.update("jax_enable_x64", True)
 
 PATHS = ("auto", "broadcast", "kinematic", "stepped")
 CHUNK = 1 << 14

@@ -1,3 +1,1 @@
-import jax
-
-jax.config.update("jax_enable_x64", True)
+from sim.imu_models import x64  # noqa: F401  (the project's one float64 switch)

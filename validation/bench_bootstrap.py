@@ -27,8 +27,6 @@ from sim.imu_models import NoiseModel
 from validation.files import emit
 from validation.timing import best_warm_time
 
-jax.config.update("jax_enable_x64", True)
-
 CASES = {
     # a MEMS gyro at 100 Hz: white noise, bias instability as a GM, rate random walk
     "WN+GM+RW": ([{"sqrt_q": 1e-3}, {"sqrt_q": 3e-4, "tau": 30.0}, {"sqrt_q": 1e-4}], 100.0),

@@ -12,18 +12,17 @@ is each stage's share of the full ``fit_many`` time, measured in the same run.
 from __future__ import annotations
 
 import argparse
-import platform
 
 import jax
 import jax.numpy as jnp
 
-from estimator.gmwm import _fit_core, fit_many, pilot_covariance, whitening
+from estimator.gmwm import fit_core, fit_many, pilot_covariance, whitening
 from estimator.layout import layout_of
 from estimator.starts import grid_starts
-from estimator.wavelet_variance import _assemble, default_levels
+from estimator.wavelet_variance import assemble_wv, default_levels
 from validation.files import emit
-from validation.study import _simulate, load_study
-from validation.timing import best_warm_time
+from validation.study import load_study, simulate_batch
+from validation.timing import best_warm_time, machine
 
 
 def main(argv=None) -> str:
@@ -39,9 +38,9 @@ def main(argv=None) -> str:
     layout = layout_of(spec)
     n, levels = args.n, default_levels(args.n)
     keys = jax.vmap(lambda r: jax.random.fold_in(jax.random.key(0), r))(jnp.arange(args.batch))
-    sim = jax.jit(lambda k: _simulate(model, k, n, jnp.zeros(1)))
+    sim = jax.jit(lambda k: simulate_batch(model, k, n, jnp.zeros(1)))
     xs = jax.block_until_ready(sim(keys))
-    wv_batch = jax.jit(jax.vmap(lambda x: _assemble(x, levels, False, jnp.inf, 1.0, False, jnp.float64)))
+    wv_batch = jax.jit(jax.vmap(lambda x: assemble_wv(x, levels, False, jnp.inf, 1.0, False, jnp.float64)))
     wvs = jax.block_until_ready(wv_batch(xs))
     tau = wvs.scales[0]
     cov_batch = jax.jit(jax.vmap(lambda nu: pilot_covariance(layout, nu, tau, n, 1.0)))
@@ -50,7 +49,7 @@ def main(argv=None) -> str:
     starts = jax.jit(jax.vmap(lambda nu, w: grid_starts(layout, nu, w, tau, 4)))
 
     def core(steps):
-        return jax.jit(jax.vmap(lambda nu: _fit_core(nu, tau, layout, "diag", 4, steps, 1e-8, n, 1.0)[0].objective))
+        return jax.jit(jax.vmap(lambda nu: fit_core(nu, tau, layout, "diag", 4, steps, 1e-8, n, 1.0)[0].objective))
 
     core0, core8, core64 = core(0), core(8), core(64)
     stages = [
@@ -65,11 +64,10 @@ def main(argv=None) -> str:
     ]
     times = [(name, best_warm_time(fn, args.repeat)) for name, fn in stages]
     full = times[-1][1]
-    dev = jax.devices()[0]
     lines = [
         f"# Where a batch of fits spends its time: {spec}, B = {args.batch}, N = {n:,}",
         "",
-        f"Machine: {platform.machine()}, {dev.platform} ({dev.device_kind}), JAX {jax.__version__}; warm, "
+        f"Machine: {machine()}; warm, "
         f"best of {args.repeat}.",
         "",
         "| stage | time [s] | fits/s | share of fit_many |",

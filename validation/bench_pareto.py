@@ -52,9 +52,8 @@ from baselines.allan_fit import allan_fit_kf
 from estimator.gmwm import fit, fit_many
 from estimator.wavelet_variance import default_levels, wavelet_variance
 from validation.files import write_atomic
-from validation.study import FreqResult, Study, _simulate, study_from_dict, summarize
+from validation.study import FreqResult, Study, simulate_batch, study_from_dict, summarize
 
-jax.config.update("jax_enable_x64", True)
 
 FREQ = 10.0
 TERMS = [
@@ -149,7 +148,7 @@ def _batches(study: Study, batch: int) -> list[tuple[jax.Array, int]]:
     out = []
     for start in range(0, reps, batch):
         keys = jax.vmap(lambda r: jax.random.fold_in(root, r))(jnp.arange(start, start + batch))
-        out.append((_simulate(model, keys, n, jnp.zeros(1)), min(batch, reps - start)))
+        out.append((simulate_batch(model, keys, n, jnp.zeros(1)), min(batch, reps - start)))
     return out
 
 

@@ -20,7 +20,7 @@ import jax.numpy as jnp
 from estimator.gmwm import fit_many
 from validation.distributed import replication_mesh, shard_rows
 from validation.files import emit
-from validation.study import _simulate, load_study
+from validation.study import load_study, simulate_batch
 
 
 def main(argv=None) -> str:
@@ -39,7 +39,7 @@ def main(argv=None) -> str:
 
     def one(b: int):
         keys = jax.vmap(lambda r: jax.random.fold_in(root, r))(jnp.arange(b * batch, (b + 1) * batch))
-        xs = _simulate(model, keys, args.n, jnp.zeros(1))
+        xs = simulate_batch(model, keys, args.n, jnp.zeros(1))
         if mesh is not None:
             xs = shard_rows(xs, mesh)
         res = fit_many(xs, study.model, args.freq)

@@ -166,14 +166,14 @@ def plot_wv_fit(res: StudyResult):
     from estimator import wavelet_variance
     from estimator.gmwm import fit
 
-    from .study import _simulate
+    from .study import simulate_batch
 
     st = res.study
     freq = st.freqs[len(st.freqs) // 2]
     n = st.n(freq)
     model = st.noise_model(freq)
     root = jax.random.fold_in(jax.random.key(st.seed), round(freq * 1000))
-    x = _simulate(model, jax.random.fold_in(root, 0)[None], n, 0.0)[0]
+    x = simulate_batch(model, jax.random.fold_in(root, 0)[None], n, 0.0)[0]
     wv = wavelet_variance(x, **{k: v for k, v in st.estimator.items() if k in ("robust", "eff", "levels")})
     res1 = fit(wv, st.model, freq, **{k: v for k, v in st.estimator.items() if k not in ("robust", "eff", "levels")})
     tau = [float(t) / freq for t in wv.scales]

@@ -28,11 +28,10 @@ from dataclasses import dataclass
 import jax
 import jax.numpy as jnp
 
+from estimator.core import scales
 from estimator.gmwm import fit_many
 from sim.imu_models import GaussMarkov, NoiseModel, RandomWalk
 from validation.files import emit
-
-jax.config.update("jax_enable_x64", True)
 
 TAUS = (1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5)
 FREQS = (10.0, 100.0, 1e3, 1e4)
@@ -60,24 +59,24 @@ def _median(xs: list[float]) -> float:
 
 def gm_conversions() -> list[Case]:
     out = []
-    scales = 2.0 ** jnp.arange(1, 31)
+    tau_j = scales(30)
     for tau in TAUS:
         for freq in FREQS:
             sqrt_q = 1e-3
             gm = GaussMarkov.from_continuous(sqrt_q=sqrt_q, tau=tau, freq=freq)
             back = gm.to_continuous(freq)
             err = max(abs(float(back["sqrt_q"]) / sqrt_q - 1), abs(float(back["tau"]) / tau - 1))
-            wv = gm.theoretical_wv(scales)
+            wv = gm.theoretical_wv(tau_j)
             name = f"tau={tau:g} s, f={freq:g} Hz (beta dt={1 / (tau * freq):.0e})"
             if not bool(jnp.all(jnp.isfinite(wv))) or not bool(jnp.all(wv > 0)):
                 out.append(Case("A", name, "NaN", "WV not finite and positive"))
                 continue
             detail = f"round trip {err:.1e}"
             status = "ok" if err <= 1e-12 else "accuracy"
-            tb = scales / freq / tau
+            tb = tau_j / freq / tau
             near = tb < 1e-2
             if bool(jnp.any(near)):
-                rw = RandomWalk.from_continuous(sqrt_q=sqrt_q, freq=freq).theoretical_wv(scales)
+                rw = RandomWalk.from_continuous(sqrt_q=sqrt_q, freq=freq).theoretical_wv(tau_j)
                 gap = jnp.abs(wv / rw - 1)
                 worst = float(jnp.max(jnp.where(near, gap / tb, 0.0)))
                 detail += f"; vs RW limit: gap <= {worst:.2f} tau_s beta"

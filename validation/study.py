@@ -59,8 +59,6 @@ from sim.imu_spec import CHANNELS, parse_terms
 from sim.scene import load_scene
 from sim.signals import true_signals
 
-jax.config.update("jax_enable_x64", True)
-
 STUDIES_DIR = Path(__file__).resolve().parent / "studies"
 IDENTIFIABLE_RMSE = 0.5
 BOUNDARY_SHARE = 0.1
@@ -191,7 +189,8 @@ def load_study(path_or_name: str | Path) -> Study:
 
 
 @eqx.filter_jit
-def _simulate(model: NoiseModel, keys, n: int, clean):
+def simulate_batch(model: NoiseModel, keys, n: int, clean):
+    """``model.simulate(k, n) + clean`` for every key of ``keys``: the (R, n) replications of a study."""
     return jax.vmap(lambda k: model.simulate(k, n) + clean)(keys)
 
 
@@ -249,7 +248,7 @@ def run_frequency(study: Study, freq: float, *, progress: bool = False, mesh=Non
             size = min(batch, study.replications - start)
             lo, hi = (0, batch) if mesh is None else distributed.local_block(batch)
             keys = jax.vmap(lambda r: jax.random.fold_in(root, r))(jnp.arange(start + lo, start + hi))
-            xs = _simulate(model, keys, n, clean)
+            xs = simulate_batch(model, keys, n, clean)
             if mesh is not None:
                 xs = distributed.shard_rows(xs, mesh)
             t0 = time.perf_counter()

@@ -18,17 +18,17 @@ from __future__ import annotations
 
 import argparse
 import math
-import platform
 import time
 from functools import partial
 
 import jax
 import jax.numpy as jnp
 
+from estimator.core import scales
 from estimator.inference import (
-    _bootstrap_core,
-    _bootstrap_intervals,
     asymptotic_intervals,
+    bootstrap_core,
+    bootstrap_intervals,
     fits_of_wv,
     link_names,
     links,
@@ -37,8 +37,7 @@ from estimator.inference import (
 from estimator.layout import Layout, layout_of
 from sim.imu_models import PROCESSES, NoiseModel
 from validation.files import emit
-
-jax.config.update("jax_enable_x64", True)
+from validation.timing import machine
 
 # (name, model, KF table): each model is identifiable at the shortest length and the highest
 # frequency of the study (2^15 samples at 1 kHz = 33 s), every component dominating some scales.
@@ -123,11 +122,10 @@ def _table(rows, title):
 
 
 def _header(title, reps, extra=""):
-    dev = jax.devices()[0]
     return [
         f"# {title}",
         "",
-        f"Machine: {platform.machine()}, {dev.platform} ({dev.device_kind}), JAX {jax.__version__}. R = {reps} replications "
+        f"Machine: {machine()}. R = {reps} replications "
         f"per row: the binomial SE of a 95% coverage is {math.sqrt(0.95 * 0.05 / reps):.2%}. {extra}",
         "",
     ]
@@ -149,7 +147,7 @@ def bootstrap_coverage_rows(reps: int, b: int, method_list, weighting: str, case
         dt = time.perf_counter() - t
         truth = jnp.exp(links(layout, u, freq)[1])
         for method in method_list:
-            one = partial(_bootstrap_intervals, layout, level=0.95, method=method)
+            one = partial(bootstrap_intervals, layout, level=0.95, method=method)
             ci = jax.vmap(one)(hat[0], hat[1], l_est, l_kf, ~fits.at_boundary)
             for r in _rows(f"{name} ({method})", n, freq, layout, truth, ci, fits, dt):
                 rows.append(r)
@@ -162,7 +160,7 @@ def _outer_bootstrap(keys, us, freq, layout, weighting, n, levels, b):
 
     def one(args):
         k, u = args
-        out = _bootstrap_core(k, u, freq, jnp.float64(jnp.inf), layout, weighting, n, levels, False, 1.0, b, 4, 64, 1e-8)
+        out = bootstrap_core(k, u, freq, jnp.float64(jnp.inf), layout, weighting, n, levels, False, 1.0, b, 4, 64, 1e-8)
         return out[0], out[1]
 
     return jax.lax.map(one, (keys, us))
@@ -230,20 +228,20 @@ def _union_u(spec: str, kf) -> jax.Array:
 def _selection_batch(key, u_true, union, n, reps, weighting, sets):
     """For R series of the true model: the union's fit (all sub-models) and, for every candidate
     set, the WIC (asymptotic) and the chosen candidate; one vmapped batch."""
-    from estimator.gmwm import _fit_core
-    from estimator.selection import _candidates_core
+    from estimator.gmwm import fit_core
+    from estimator.selection import candidates_core
 
     levels = max(int(n).bit_length() - 2, 0)
     model = NoiseModel(union.components(u_true))
     nu = simulate_wv(model, jax.random.split(key, reps), n, levels, False, jnp.float64(jnp.inf))
-    tau = 2.0 ** jnp.arange(1, levels + 1)
+    tau = scales(levels)
     freq = jnp.float64(SEL_FREQ)
 
     def one(nu_hat):
-        core, whiten, _ = _fit_core(nu_hat, tau, union, weighting, 4, 64, 1e-8, n, 1.0)
+        core, whiten, _ = fit_core(nu_hat, tau, union, weighting, 4, 64, 1e-8, n, 1.0)
         out = []
         for eq, counts, p in sets:
-            c = _candidates_core(core.u, core.objective, nu_hat, tau, whiten, freq, union, eq, counts, n, 1.0, 0.95)
+            c = candidates_core(core.u, core.objective, nu_hat, tau, whiten, freq, union, eq, counts, n, 1.0, 0.95)
             obj = c["objective"]
             wic = obj + c["trace"] + c["charge"]
             # estimator.selection.dominance_wic, traced: the candidates are sorted by (p, name)
@@ -257,15 +255,15 @@ def _selection_batch(key, u_true, union, n, reps, weighting, sets):
 
 
 def selection_report(reps: int, weighting: str, lengths) -> list[str]:
-    from estimator.selection import _equivalent_masks, _n_params
+    from estimator.selection import count_params, equivalent_masks
 
     union = layout_of(SEL_UNION)
     sets = _candidate_sets()
     static_sets = []
     for cands in sets.values():
-        eq = _equivalent_masks(SEL_UNION, cands)
+        eq = equivalent_masks(SEL_UNION, cands)
         counts = tuple(tuple(float(cand.count(k)) for k in PROCESSES) for cand in cands)
-        static_sets.append((eq, counts, tuple(_n_params(c) for c in cands)))
+        static_sets.append((eq, counts, tuple(count_params(c) for c in cands)))
     lines = _header("Model selection by the WIC (asymptotic optimism): Monte Carlo", reps,
                     f"Weighting: {weighting}; f = {SEL_FREQ:g} Hz. True components: WN {SEL_WN}, GM_1 {SEL_GM1}, "
                     f"GM_2 {SEL_GM2}, RW {SEL_RW} (KF parameters). Every replication fits the union WN+GM+GM+RW once "
@@ -290,7 +288,7 @@ def selection_report(reps: int, weighting: str, lengths) -> list[str]:
                 names = ["+".join(c) for c in cands]
                 counts = {nm: int(jnp.sum(chosen == i)) for i, nm in enumerate(names)}
                 # the rule: no chosen model has more parameters and a strictly larger objective than another
-                p = jnp.asarray([_n_params(c) for c in cands])
+                p = jnp.asarray([count_params(c) for c in cands])
                 pc, qc = p[chosen], jnp.take_along_axis(obj, chosen[:, None], axis=1)[:, 0]
                 bad = jnp.any((p[None, :] < pc[:, None]) & (obj < qc[:, None]), axis=1)
                 _SEL_ROWS.append((n, name, set_name, names, counts, int(jnp.sum(bad)), dt))

@@ -31,8 +31,6 @@ from ..scene import Scene
 from ..signals import CHANNELS, CHUNK
 from . import batch_controls, check_args, first_input, imu_columns, start_state
 
-jax.config.update("jax_enable_x64", True)
-
 _INTEGRATORS = {
     mujoco.mjtIntegrator.mjINT_EULER: mjx.euler,
     mujoco.mjtIntegrator.mjINT_RK4: mjx.rungekutta4,

@@ -5,6 +5,7 @@ conversions to and from the continuous-time Kalman-filter parameters, its closed
 wavelet variance, and an exact simulator. This package imports nothing else of the project.
 """
 
+from . import x64  # noqa: F401  (first: float64 before any array is made)
 from ._base import NoiseProcess, check_freq
 from .drift import Drift
 from .gauss_markov import GaussMarkov, ar1_haar_wv

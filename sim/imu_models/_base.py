@@ -14,8 +14,6 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float, PRNGKeyArray
 
-jax.config.update("jax_enable_x64", True)
-
 
 def as_float(x: ArrayLike) -> Float[Array, "..."]:
     """Converter for module fields: a float64 array (float32 stays float32 if asked for)."""
@@ -23,7 +21,8 @@ def as_float(x: ArrayLike) -> Float[Array, "..."]:
     return x if jnp.issubdtype(x.dtype, jnp.floating) else x.astype(jnp.float64)
 
 
-def _is_concrete(x) -> bool:
+def is_concrete(x) -> bool:
+    """Whether ``x`` holds values (not a tracer under jit/vmap), so that it can be checked now."""
     return not isinstance(x, jax.core.Tracer)
 
 
@@ -33,14 +32,14 @@ def check_positive(kind: str, name: str, value) -> None:
     Only concrete values are checked: inside ``jit``/``vmap`` the estimator keeps parameters
     positive by construction (log transforms), so there is nothing to check there.
     """
-    if _is_concrete(value):
+    if is_concrete(value):
         v = jnp.asarray(value)
         if not bool(jnp.all(jnp.isfinite(v) & (v > 0))):
             raise ValueError(f"{kind}: {name} must be finite and > 0, got {_show(v)}")
 
 
 def check_finite(kind: str, name: str, value) -> None:
-    if _is_concrete(value):
+    if is_concrete(value):
         v = jnp.asarray(value)
         if not bool(jnp.all(jnp.isfinite(v))):
             raise ValueError(f"{kind}: {name} must be finite, got {_show(v)}")
@@ -48,7 +47,7 @@ def check_finite(kind: str, name: str, value) -> None:
 
 def check_freq(freq) -> None:
     """Sampling frequencies are in Hz and must be finite and > 0."""
-    if _is_concrete(freq):
+    if is_concrete(freq):
         f = jnp.asarray(freq)
         if not bool(jnp.all(jnp.isfinite(f) & (f > 0))):
             raise ValueError(f"sampling frequency freq must be finite and > 0 Hz, got {_show(f)}")

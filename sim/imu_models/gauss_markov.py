@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float, PRNGKeyArray
 
-from ._base import NoiseProcess, _is_concrete, as_float, check_freq, check_positive
+from ._base import NoiseProcess, as_float, check_freq, check_positive, is_concrete
 
 _SERIES_TERMS = 24  # (1)^24/24! ~ 1.6e-24: the series below is exact to float64 for y <= 1
 
@@ -137,7 +137,7 @@ class GaussMarkov(NoiseProcess):
         self.beta_dt = as_float(beta_dt)
 
     def __check_init__(self):
-        if _is_concrete(self.phi):
+        if is_concrete(self.phi):
             p = jnp.asarray(self.phi)
             if not bool(jnp.all(jnp.isfinite(p) & (jnp.abs(p) < 1.0))):
                 shown = p.item() if p.ndim == 0 else p.tolist()
@@ -164,7 +164,7 @@ class GaussMarkov(NoiseProcess):
         ``sqrt_q`` (◇/√s) and the correlation time ``tau = 1/beta`` (s). Requires 0 < phi < 1.
         """
         check_freq(freq)
-        if _is_concrete(self.phi) and not bool(jnp.all(self.phi > 0.0)):
+        if is_concrete(self.phi) and not bool(jnp.all(self.phi > 0.0)):
             raise ValueError(
                 f"GM: phi = {jnp.asarray(self.phi).tolist()!r} <= 0 has no continuous-time Gauss-Markov "
                 "equivalent (it needs 0 < phi < 1)"

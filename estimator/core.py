@@ -1,0 +1,68 @@
+"""Small pieces of the estimator that several of its modules share, under plain names.
+
+Each was written two or more times before (the scales in a dozen places, the covariance floor in
+the fit and in the intervals, the boundary rule in the fit and in the selection, the sub-model WV
+in the objective, the sandwich and the criterion); one definition now serves them all, so a
+change to a rule is made once. The estimator's compiled engine itself lives where it is used:
+:func:`estimator.gmwm.fit_core` (every sub-model fitted) and :func:`estimator.gmwm.finish_fit`,
+:func:`estimator.wavelet_variance.wv_core` and :func:`estimator.wavelet_variance.assemble_wv`.
+
+This module imports nothing of the estimator but :mod:`estimator.layout`, so that every other
+module may import it.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from jaxtyping import Array, Float, Int
+
+from .layout import LOG_BETA_DT_RANGE, Layout
+
+COV_FLOOR = 1e-7
+"""The floor ``(COV_FLOOR nu_hat)^2`` added to the variances of nu_hat, in the fit's weighting and
+in the intervals' and the criterion's covariance: it keeps the weights finite for a noiseless
+series (a pure drift has an exact WV and a zero covariance) and is far below any real noise."""
+
+BOUNDARY_SHARE = 1e-6
+"""A component whose share of the fitted WV is below this at every scale is at its boundary
+(amplitude zero): the data do not support it."""
+
+CLAMP_TOL = 1e-9
+"""A GM term's ``log(beta dt)`` within this of its clamp (:data:`estimator.layout.LOG_BETA_DT_RANGE`)
+counts as at the clamp: its correlation time is not determined by the data."""
+
+
+def scales(levels: int) -> Float[Array, " J"]:
+    """``tau_j = 2^j``, j = 1..J (samples), as float64: the Haar scales of J = ``levels`` levels."""
+    return 2.0 ** jnp.arange(1, levels + 1)
+
+
+def n_coef(n: int, levels: int) -> Int[Array, " J"]:
+    """``M_j = N - 2^j + 1``: the number of non-boundary Haar MODWT coefficients at level j (integers)."""
+    return n - 2 ** jnp.arange(1, levels + 1) + 1
+
+
+def floor_cov(cov: Float[Array, "J J"], nu_hat: Float[Array, " J"]) -> Float[Array, "J J"]:
+    """``cov + diag((COV_FLOOR nu_hat)^2)`` (see :data:`COV_FLOOR`)."""
+    return cov + jnp.diag(jnp.square(COV_FLOOR * nu_hat))
+
+
+def masked_wv(layout: Layout, u, tau, mask) -> Float[Array, " J"]:
+    """``nu(u) = sum_k mask_k nu_k(u_k)``: the WV of the sub-model ``mask`` of ``layout`` at the scales
+    ``tau`` (samples); ``mask`` is 0/1 per component."""
+    return jnp.sum(mask[:, None] * layout.component_wv(u, tau), axis=0)
+
+
+def at_boundary(layout: Layout, u, comp_wv: Float[Array, "K J"]):
+    """Per component, whether it is at its boundary: its share ``nu_k / sum_k nu_k`` of the fitted WV
+    is below :data:`BOUNDARY_SHARE` at every scale, or (a GM term) its ``log(beta dt)`` sits at its
+    clamp. ``comp_wv`` is each component's WV at ``u`` (a zero row for a component left out of a
+    sub-model; the caller masks those out of the result)."""
+    share = jnp.max(comp_wv / jnp.sum(comp_wv, axis=0)[None, :], axis=1)
+    edge = share < BOUNDARY_SHARE
+    if layout.gm:
+        gm = jnp.asarray(layout.gm)
+        lb = u[jnp.asarray(layout.gm_log_beta_dt)]
+        clamp = (lb <= LOG_BETA_DT_RANGE[0] + CLAMP_TOL) | (lb >= LOG_BETA_DT_RANGE[1] - CLAMP_TOL)
+        edge = edge.at[gm].set(edge[gm] | clamp)
+    return edge
