@@ -14,7 +14,6 @@ Compile time is reported apart from run time: "cold" is the first call in a fres
 from __future__ import annotations
 
 import argparse
-import platform
 import time
 
 import jax
@@ -23,7 +22,7 @@ import jax.numpy as jnp
 from estimator.gmwm import fit, fit_many
 from sim.imu_models import NoiseModel
 from validation.files import emit
-from validation.timing import best_warm_time
+from validation.timing import best_warm_time, machine
 
 WN_GM_RW = ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-3, "tau": 2.0}, {"sqrt_q": 1e-3}], 400.0)
 SIX = (
@@ -49,11 +48,10 @@ def main(argv=None) -> str:
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--out", default=None)
     args = p.parse_args(argv)
-    dev = jax.devices()[0]
     lines = [
         "# GMWM fit benchmark",
         "",
-        f"Machine: {platform.machine()}, {dev.platform} ({dev.device_kind}), JAX {jax.__version__}. "
+        f"Machine: {machine()}. "
         f"Cold = first call in the process (compile + run); warm = best of {args.repeat}.",
         "",
         "| case | N | cold [s] | warm [s] | fits/s | objective | converged |",

@@ -11,7 +11,6 @@ float32 pyramid against the float64 one.
 from __future__ import annotations
 
 import argparse
-import platform
 import time
 
 import jax
@@ -19,7 +18,7 @@ import jax.numpy as jnp
 
 from estimator import default_levels, wavelet_variance
 from validation.files import emit
-from validation.timing import best_warm_time
+from validation.timing import best_warm_time, machine
 
 
 def main(argv=None) -> str:
@@ -29,11 +28,10 @@ def main(argv=None) -> str:
     p.add_argument("--baselines", action=argparse.BooleanOptionalAction, default=True)
     p.add_argument("--out", default=None)
     args = p.parse_args(argv)
-    dev = jax.devices()[0]
     lines = [
         "# Wavelet variance benchmark",
         "",
-        f"Machine: {platform.machine()}, {dev.platform} ({dev.device_kind}), JAX {jax.__version__}. "
+        f"Machine: {machine()}. "
         f"Warm times, best of {args.repeat}; J = floor(log2 N) - 1 levels everywhere.",
         "",
         "| N | implementation | time [s] | ratio to classic (ours) |",

@@ -1,7 +1,8 @@
-"""Timing helper shared by the benchmarks."""
+"""Timing helpers shared by the benchmarks."""
 
 from __future__ import annotations
 
+import platform
 import time
 
 import jax
@@ -17,3 +18,9 @@ def best_warm_time(fn, repeat: int = 5) -> float:
         jax.block_until_ready(fn())
         best = min(best, time.perf_counter() - t)
     return best
+
+
+def machine() -> str:
+    """``"<cpu arch>, <platform> (<device kind>), JAX <version>"``: the machine line of a benchmark report."""
+    dev = jax.devices()[0]
+    return f"{platform.machine()}, {dev.platform} ({dev.device_kind}), JAX {jax.__version__}"
