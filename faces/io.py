@@ -7,11 +7,9 @@ import gzip
 import io
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
-from sim.files import write_atomic  # noqa: F401  (re-exported for the faces)
+from sim.files import save_figure, write_atomic  # noqa: F401  (write_atomic re-exported for the faces)
 
 SEPARATORS = {"comma": ",", "semicolon": ";", "tab": "\t", "whitespace": None}
 
@@ -119,16 +117,8 @@ def _column_index(column, names, path, ncols=None) -> int:
 
 
 def save_figure_atomic(fig, path: str | Path) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """A figure of the faces (120 dpi), written by the project's one atomic writer (:func:`sim.files.save_figure`)."""
+    save_figure(fig, path, dpi=120)
 
 
 def dumps(obj) -> str:

@@ -1,5 +1,11 @@
 """Writing outputs: never a half-written file. Everything goes to a temporary file in the same
-folder and is renamed into place once complete (a rename is atomic on one file system)."""
+folder and is renamed into place once complete (a rename is atomic on one file system).
+
+This is the project's one atomic writer and its one permission policy: a finished file gets the
+permissions of a plain ``open`` (``0o666`` less the umask), never the ``0o600`` of the temporary
+file. Text (:func:`write_atomic`), binary streams (:func:`open_atomic`) and figures
+(:func:`save_figure`) all go through :func:`open_atomic`; the faces and the validation reports call
+these, so they write files the same way."""
 
 from __future__ import annotations
 
@@ -37,6 +43,15 @@ def write_atomic(path: str | Path, text: str) -> None:
     """Write ``text`` to ``path`` atomically (see :func:`open_atomic`)."""
     with open_atomic(path, "w") as fh:
         fh.write(text)
+
+
+def save_figure(fig, path: str | Path, *, dpi: int = 120) -> None:
+    """Save a matplotlib figure atomically (see :func:`open_atomic`), in the format of the path's
+    suffix (``.png``, ``.pdf``, ``.svg``), cropped to its contents. matplotlib is not imported here:
+    ``fig`` brings it."""
+    path = Path(path)
+    with open_atomic(path, "wb") as fh:
+        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")
 
 
 def read_config(path: Path):

@@ -52,8 +52,8 @@ from baselines.allan_fit import allan_fit_kf
 from estimator.gmwm import fit, fit_many
 from estimator.wavelet_variance import default_levels, wavelet_variance
 from validation.files import write_atomic
+from validation.pareto_flags import VARIANTS
 from validation.study import FreqResult, Study, simulate_batch, study_from_dict, summarize
-
 
 FREQ = 10.0
 TERMS = [
@@ -61,7 +61,6 @@ TERMS = [
     {"kind": "GM", "sqrt_q": 5.16e-5, "tau": 30.0},
     {"kind": "RW", "sqrt_q": 1.0e-5},
 ]
-VARIANTS = ("levels", "robust", "full", "starts1", "starts8", "f32")
 
 
 @dataclass(frozen=True)
@@ -293,7 +292,7 @@ def plot(rows: list[Row], studies: dict[int, Study], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from validation.report import _save
+    from validation.report import save_and_close
 
     worst = [_worst(r.summaries(studies[r.setting.log2n])) for r in rows]
     pts = [(1e3 * r.per_fit_s, w[0]) for r, w in zip(rows, worst, strict=True)]
@@ -320,7 +319,7 @@ def plot(rows: list[Row], studies: dict[int, Study], path: Path) -> None:
     ax.set_title(f"WN+GM+RW gyro at {FREQ:g} Hz: run time against error")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, loc="best")
-    _save(fig, path)
+    save_and_close(fig, path)
 
 
 def run(args: argparse.Namespace, command: str = "python -m validation.bench_pareto", cache: str = "") -> list[Row]:
@@ -370,7 +369,7 @@ def run(args: argparse.Namespace, command: str = "python -m validation.bench_par
 
 
 def main(argv=None) -> list[Row]:
-    from faces.bench_cmd import add_arguments  # one set of flags for gmwm bench and this module
+    from validation.pareto_flags import add_arguments  # one set of flags for gmwm bench and this module
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     add_arguments(p)

@@ -9,8 +9,6 @@ one replication with its fit and components). Every file is written atomically.
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 from pathlib import Path
 
 import jax
@@ -19,22 +17,16 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from sim.files import write_atomic  # noqa: E402
+from sim.files import save_figure, write_atomic  # noqa: E402
 
 from .study import StudyResult  # noqa: E402
 
 
-def _save(fig, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
+def save_and_close(fig, path: Path) -> None:
+    """Write a report figure (110 dpi) by the project's one atomic writer (:func:`sim.files.save_figure`),
+    then free it."""
     try:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        save_figure(fig, path, dpi=110)
     finally:
         plt.close(fig)
 
@@ -201,8 +193,8 @@ def write_report(res: StudyResult, out_dir: str | Path, *, figures: bool = True)
     write_atomic(folder / "replications.csv", replications_csv(res))
     write_atomic(folder / "summary.csv", summary_csv(res))
     if figures:
-        _save(plot_error_vs_freq(res), folder / "error_vs_freq.png")
-        _save(plot_boxplots(res), folder / "boxplots.png")
-        _save(plot_wv_fit(res), folder / "wv_fit.png")
+        save_and_close(plot_error_vs_freq(res), folder / "error_vs_freq.png")
+        save_and_close(plot_boxplots(res), folder / "boxplots.png")
+        save_and_close(plot_wv_fit(res), folder / "wv_fit.png")
     write_atomic(folder / "summary.md", summary_markdown(res, figures))
     return folder
