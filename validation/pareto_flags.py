@@ -15,12 +15,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reps", type=int, default=48, help="Monte Carlo replications per setting (default 48)")
     p.add_argument("--lengths", default="14,16,18", help="log2 of the recording lengths (default 14,16,18)")
     p.add_argument("--base", type=int, default=None, help="log2 N of the one-at-a-time variants (default the middle)")
-    p.add_argument("--variants", default=DEFAULT_VARIANTS,
-                   help=f"variations at the base length, comma-separated from {','.join(VARIANTS)}, or 'none' "
-                        f"(default {DEFAULT_VARIANTS})")
+    p.add_argument(
+        "--variants",
+        default=DEFAULT_VARIANTS,
+        help=f"variations at the base length, comma-separated from {','.join(VARIANTS)}, or 'none' "
+        f"(default {DEFAULT_VARIANTS})",
+    )
     p.add_argument("--levels-drop", type=int, default=3, help="the 'levels' variant uses J = default - this (3)")
-    p.add_argument("--extras", action="store_true",
-                   help="also 1 start at the shortest length and full weighting at the longest")
+    p.add_argument(
+        "--extras", action="store_true", help="also 1 start at the shortest length and full weighting at the longest"
+    )
     p.add_argument("--no-allan", action="store_true", help="skip the Allan slope fit baseline")
     p.add_argument("--seed", type=int, default=952)
     p.add_argument("--batch", type=int, default=8, help="replications per fit_many batch, at every length (default 8)")
