@@ -35,7 +35,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
 from sim.imu_models import NoiseModel, check_freq
 
-from .core import at_boundary, floor_cov, masked_wv
+from .core import BOUNDARY_SHARE, at_boundary, floor_cov, masked_wv  # noqa: F401  (BOUNDARY_SHARE re-exported)
 from .covariance import model_wv_covariance
 from .gof import gof_p_value
 from .layout import Layout, layout_of

@@ -43,7 +43,7 @@ from jaxtyping import Array, Bool, Float, PRNGKeyArray
 
 from sim.imu_models import NoiseModel
 
-from .core import floor_cov, masked_wv, scales
+from .core import COV_FLOOR, floor_cov, masked_wv, scales  # noqa: F401  (COV_FLOOR, masked_wv re-exported)
 from .covariance import model_wv_covariance
 from .gmwm import GMWMFit, finish_fit, fit_core, whitening
 from .layout import Layout, layout_of
