@@ -157,7 +157,7 @@ _F32_FITS: dict = {}
 def _f32_fit(s: Setting):
     """``vmap`` of the float32 wavelet variance and ``fit(wv)``. No outer ``jit``: ``fit`` checks its
     arguments with Python ``bool``s, so it runs under ``vmap`` only; its two stages are jitted inside
-    (``_wv_core`` and the fit), compiled once per shape."""
+    (``wv_core`` and the fit), compiled once per shape."""
     if s not in _F32_FITS:
         if s.robust:
             raise ValueError("the float32 path of the bench is classic WV only")
