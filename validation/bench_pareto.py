@@ -52,9 +52,8 @@ from baselines.allan_fit import allan_fit_kf
 from estimator.gmwm import fit, fit_many
 from estimator.wavelet_variance import default_levels, wavelet_variance
 from validation.files import write_atomic
-from validation.study import FreqResult, Study, _simulate, study_from_dict, summarize
-
-jax.config.update("jax_enable_x64", True)
+from validation.pareto_flags import VARIANTS
+from validation.study import FreqResult, Study, simulate_batch, study_from_dict, summarize
 
 FREQ = 10.0
 TERMS = [
@@ -62,7 +61,6 @@ TERMS = [
     {"kind": "GM", "sqrt_q": 5.16e-5, "tau": 30.0},
     {"kind": "RW", "sqrt_q": 1.0e-5},
 ]
-VARIANTS = ("levels", "robust", "full", "starts1", "starts8", "f32")
 
 
 @dataclass(frozen=True)
@@ -149,7 +147,7 @@ def _batches(study: Study, batch: int) -> list[tuple[jax.Array, int]]:
     out = []
     for start in range(0, reps, batch):
         keys = jax.vmap(lambda r: jax.random.fold_in(root, r))(jnp.arange(start, start + batch))
-        out.append((_simulate(model, keys, n, jnp.zeros(1)), min(batch, reps - start)))
+        out.append((simulate_batch(model, keys, n, jnp.zeros(1)), min(batch, reps - start)))
     return out
 
 
@@ -159,7 +157,7 @@ _F32_FITS: dict = {}
 def _f32_fit(s: Setting):
     """``vmap`` of the float32 wavelet variance and ``fit(wv)``. No outer ``jit``: ``fit`` checks its
     arguments with Python ``bool``s, so it runs under ``vmap`` only; its two stages are jitted inside
-    (``_wv_core`` and the fit), compiled once per shape."""
+    (``wv_core`` and the fit), compiled once per shape."""
     if s not in _F32_FITS:
         if s.robust:
             raise ValueError("the float32 path of the bench is classic WV only")
@@ -294,7 +292,7 @@ def plot(rows: list[Row], studies: dict[int, Study], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from validation.report import _save
+    from validation.report import save_and_close
 
     worst = [_worst(r.summaries(studies[r.setting.log2n])) for r in rows]
     pts = [(1e3 * r.per_fit_s, w[0]) for r, w in zip(rows, worst, strict=True)]
@@ -321,7 +319,7 @@ def plot(rows: list[Row], studies: dict[int, Study], path: Path) -> None:
     ax.set_title(f"WN+GM+RW gyro at {FREQ:g} Hz: run time against error")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, loc="best")
-    _save(fig, path)
+    save_and_close(fig, path)
 
 
 def run(args: argparse.Namespace, command: str = "python -m validation.bench_pareto", cache: str = "") -> list[Row]:
@@ -371,7 +369,7 @@ def run(args: argparse.Namespace, command: str = "python -m validation.bench_par
 
 
 def main(argv=None) -> list[Row]:
-    from faces.bench_cmd import add_arguments  # one set of flags for gmwm bench and this module
+    from validation.pareto_flags import add_arguments  # one set of flags for gmwm bench and this module
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     add_arguments(p)
