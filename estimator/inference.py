@@ -41,7 +41,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, PRNGKeyArray
 
-from sim.imu_models import NoiseModel
+from sim.imu_models import Link, NoiseModel
 
 from .covariance import model_wv_covariance
 from .gmwm import GMWMFit, _finish, _fit_core, whitening
@@ -74,7 +74,8 @@ def link_names(layout: Layout) -> tuple[list[tuple[int, str]], list[tuple[int, s
 
 
 def links(layout: Layout, u: Float[Array, " p"], freq) -> tuple[Float[Array, " p"], Float[Array, " k"]]:
-    """The link coordinates of the estimated and of the KF parameters at ``u``:
+    """The link coordinates of the estimated and of the KF parameters at ``u``: each process's
+    :meth:`~sim.imu_models.NoiseProcess.link_values`, e.g.
 
     WN  ``log sigma2 = u``;               KF ``log sqrt_q = (u - log f) / 2``
     QN  ``log q2 = u``;                   KF ``log Q = u / 2``
@@ -88,38 +89,41 @@ def links(layout: Layout, u: Float[Array, " p"], freq) -> tuple[Float[Array, " p
     log_f = jnp.log(freq)
     est, kf = [], []
     for cls, (a, b) in zip(layout.classes, layout.slices, strict=True):
-        v = u[a:b]
-        kind = cls.kind
-        if kind == "WN":
-            est += [v[0]]
-            kf += [0.5 * (v[0] - log_f)]
-        elif kind == "QN":
-            est += [v[0]]
-            kf += [0.5 * v[0]]
-        elif kind == "GM":
-            beta_dt = jnp.exp(v[0])
-            est += [v[0], v[1]]
-            log_q = math.log(2.0) + v[0] + log_f + v[1] - jnp.log(-jnp.expm1(-2.0 * beta_dt))
-            kf += [0.5 * log_q, -v[0] - log_f]
-        elif kind == "RW":
-            est += [v[0]]
-            kf += [0.5 * (v[0] + log_f)]
-        elif kind == "DR":
-            est += [0.5 * v[0]]
-            kf += [0.5 * v[0] + log_f]
-        else:  # pragma: no cover - every process of PROCESSES is listed above
-            raise ValueError(f"no link for process {kind!r}")
+        e, k = cls.link_values(u[a:b], log_f)
+        est += e
+        kf += k
     return jnp.stack(est), jnp.stack(kf)
+
+
+def link_objects(layout: Layout) -> tuple[list[Link], list[Link]]:
+    """The :class:`~sim.imu_models.Link` of every entry of the estimated and of the KF link vectors."""
+    est, kf = link_names(layout)
+    return ([layout.classes[i].param_link(name) for i, name in est],
+            [layout.classes[i].kf_link(name) for i, name in kf])
 
 
 def _decreasing(layout: Layout) -> Array:
     """Where the estimated parameter decreases with its link (phi = exp(-exp(l)))."""
-    est, _ = link_names(layout)
-    return jnp.asarray([layout.kinds[i] == "GM" and name == "phi" for i, name in est])
+    return jnp.asarray([link.decreasing for link in link_objects(layout)[0]])
+
+
+def _inverse(links_: list[Link], lk: Array) -> Array:
+    """Each entry of the link vector ``lk`` (leading batch dimensions allowed) mapped back by its
+    own link: every link's inverse over the whole vector, picked by ``where`` (elementwise, so the
+    values are those of each inverse alone)."""
+    out = None
+    for link in dict.fromkeys(links_):
+        value = link.inverse(lk)
+        out = value if out is None else jnp.where(jnp.asarray([x == link for x in links_]), value, out)
+    return out
 
 
 def _from_est_links(layout: Layout, lk: Array) -> Array:
-    return jnp.where(_decreasing(layout), jnp.exp(-jnp.exp(lk)), jnp.exp(lk))
+    return _inverse(link_objects(layout)[0], lk)
+
+
+def _from_kf_links(layout: Layout, lk: Array) -> Array:
+    return _inverse(link_objects(layout)[1], lk)
 
 
 def _param_owner(layout: Layout, which: str) -> Array:
@@ -191,9 +195,9 @@ def _intervals(layout, l_est, se_est, l_kf, se_kf, valid, level, method, lo_hi=N
         est_low=est_low,
         est_high=est_high,
         est_se=jnp.where(own_e, se_est, nan),
-        kf=jnp.exp(l_kf),
-        kf_low=jnp.where(own_k, jnp.exp(lo_k), nan),
-        kf_high=jnp.where(own_k, jnp.exp(hi_k), nan),
+        kf=_from_kf_links(layout, l_kf),
+        kf_low=jnp.where(own_k, _from_kf_links(layout, lo_k), nan),
+        kf_high=jnp.where(own_k, _from_kf_links(layout, hi_k), nan),
         kf_se=jnp.where(own_k, se_kf, nan),
         valid=valid,
         layout=layout,
@@ -237,11 +241,13 @@ def model_covariance(layout: Layout, u, mask, nu_hat, n: int, eff: float) -> Flo
 
     levels = nu_hat.shape[0]
     cov = model_wv_covariance(spectrum, n, levels, eff)
-    if "QN" in layout.kinds and eff == 1.0:
+    if eff == 1.0:
         tau = 2.0 ** jnp.arange(1, levels + 1)
-        nu_qn = sum(m * c.theoretical_wv(tau) for m, c in zip(mask, comps, strict=True) if c.kind == "QN")
         n_coef = n - tau + 1.0
-        cov = cov + QN_CUMULANT * jnp.outer(nu_qn, nu_qn) / jnp.maximum(n_coef[:, None], n_coef[None, :])
+        for m, c in zip(mask, comps, strict=True):  # each non-Gaussian process (QN) by its own cumulant
+            if c.wv_fourth_cumulant is not None:
+                nu_c = m * c.theoretical_wv(tau)
+                cov = cov + c.wv_fourth_cumulant * jnp.outer(nu_c, nu_c) / jnp.maximum(n_coef[:, None], n_coef[None, :])
     return cov + jnp.diag(jnp.square(COV_FLOOR * nu_hat))
 
 

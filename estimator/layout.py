@@ -16,6 +16,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from sim.imu_models import PROCESSES, NoiseProcess, parse_model
+from sim.imu_models.registry import ON_CHANGE
 
 # Clamps on the unconstrained parameters that keep every formula finite. A GM term's
 # log(beta dt) lies in [log 1e-12, log 30]: beyond 1e12 samples of correlation time phi rounds
@@ -28,10 +29,13 @@ LOG_AMPLITUDE_RANGE = (-690.0, 690.0)
 @dataclasses.dataclass(frozen=True)
 class Layout:
     kinds: tuple[str, ...]
+    classes: tuple[type[NoiseProcess], ...] = dataclasses.field(default=(), repr=False)
+    """The registered classes of ``kinds`` (looked up when not given): part of the layout's
+    identity, so that compiled functions of a process that is registered again are not reused."""
 
-    @functools.cached_property
-    def classes(self) -> tuple[type[NoiseProcess], ...]:
-        return tuple(PROCESSES[k] for k in self.kinds)
+    def __post_init__(self):
+        if not self.classes:
+            object.__setattr__(self, "classes", tuple(PROCESSES[k] for k in self.kinds))
 
     @functools.cached_property
     def slices(self) -> tuple[tuple[int, int], ...]:
@@ -94,3 +98,6 @@ class Layout:
 def layout_of(model: str | tuple[str, ...]) -> Layout:
     kinds = parse_model(model) if isinstance(model, str) else tuple(model)
     return Layout(kinds)
+
+
+ON_CHANGE.append(layout_of.cache_clear)  # a process (un)registered: no stale layout of its kind

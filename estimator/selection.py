@@ -49,7 +49,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, PRNGKeyArray
 
-from sim.imu_models import PROCESSES, NoiseModel, check_freq, parse_model
+from sim.imu_models import PROCESSES, Link, NoiseModel, check_freq, parse_model
 
 from .gmwm import BOUNDARY_SHARE, WEIGHTINGS, _fit_core
 from .gof import gof_p_value
@@ -76,14 +76,16 @@ directions of absent or boundary components)."""
 
 
 def default_candidates(max_gm: int = MAX_GM) -> list[tuple[str, ...]]:
-    """Every non-empty model with at most one each of WN, QN, RW, DR and up to ``max_gm`` GM terms
-    (63 models for ``max_gm = 3``), in canonical order of kinds."""
+    """Every non-empty model with at most one each of the kinds that may not repeat (WN, QN, RW,
+    DR) and up to ``max_gm`` of each kind that may (GM): 63 models for ``max_gm = 3``, in
+    canonical order of kinds, sorted by number of parameters then name. The kinds are those of
+    the registry (:data:`sim.imu_models.PROCESSES`)."""
+    ranges = [range(max_gm + 1) if cls.repeatable else range(2) for cls in PROCESSES.values()]
     out = []
-    for wn, qn, rw, dr in itertools.product((0, 1), repeat=4):
-        for g in range(max_gm + 1):
-            kinds = ("WN",) * wn + ("QN",) * qn + ("GM",) * g + ("RW",) * rw + ("DR",) * dr
-            if kinds:
-                out.append(kinds)
+    for counts in itertools.product(*ranges):
+        kinds = tuple(k for k, c in zip(PROCESSES, counts, strict=True) for _ in range(c))
+        if kinds:
+            out.append(kinds)
     return sorted(out, key=lambda k: (_n_params(k), "+".join(k)))
 
 
@@ -411,11 +413,13 @@ def _rank(cands, out, optimism, criterion, union, freq, wv, weighting, b) -> Sel
             for j, (owner, name) in enumerate(est_names):
                 if owner == k:
                     entry["estimated"][name] = float(getattr(comp, name))
-                    entry["estimated_ci"][name] = _interval(l_est[ci, j], se_est[ci, j], z, edge[k], name == "phi")
+                    link = comp.param_link(name)
+                    entry["estimated_ci"][name] = _interval(l_est[ci, j], se_est[ci, j], z, edge[k], link)
             for j, (owner, name) in enumerate(kf_names):
                 if owner == k:
-                    entry["kf"][name] = float(jnp.exp(l_kf[ci, j]))
-                    entry["ci"][name] = _interval(l_kf[ci, j], se_kf[ci, j], z, edge[k], False)
+                    link = comp.kf_link(name)
+                    entry["kf"][name] = float(link.inverse(l_kf[ci, j]))
+                    entry["ci"][name] = _interval(l_kf[ci, j], se_kf[ci, j], z, edge[k], link)
             comps.append(entry)
         comps_all.append(comps)
     return Selection(
@@ -430,12 +434,12 @@ def _num(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def _interval(lk, se, z, edge, decreasing):
+def _interval(lk, se, z, edge, link: Link):
+    """``l -/+ z se`` mapped back by the parameter's link (bounds swapped where it decreases, as
+    phi = exp(-exp(l)), which stays in (0, 1) whatever the se); an upper bound beyond float64 (an se
+    so large that it overflows) is null: the interval is unbounded above."""
     lk, se = float(lk), float(se)
     if edge or not (math.isfinite(lk) and math.isfinite(se)):
         return None
-    lo, hi = lk - z * se, lk + z * se
-    if decreasing:  # phi = exp(-exp(l)): in (0, 1) whatever the se
-        return [math.exp(-math.exp(min(hi, 709.0))), math.exp(-math.exp(min(lo, 709.0)))]
-    # an se so large that the upper bound overflows float64: the interval is unbounded above (null)
-    return [math.exp(max(lo, -745.0)), math.exp(hi) if hi < 709.0 else None]
+    lo, hi = link.inverse_float(lk - z * se), link.inverse_float(lk + z * se)
+    return [hi, lo] if link.decreasing else [lo, hi]

@@ -48,8 +48,10 @@ class ChannelSpec:
         return "+".join(kind for kind, _ in self.terms)
 
     def active_terms(self) -> tuple[tuple[str, dict[str, float]], ...]:
-        """The terms with a non-zero amplitude: a zero term is not drawn (GM's tau is not an amplitude)."""
-        return tuple((k, p) for k, p in self.terms if any(v != 0 for name, v in p.items() if name != "tau"))
+        """The terms with a non-zero amplitude: a zero term is not drawn (a process's ``kf_positive``
+        parameters, GM's tau, are not amplitudes)."""
+        return tuple((k, p) for k, p in self.terms
+                     if any(v != 0 for name, v in p.items() if name not in PROCESSES[k].kf_positive))
 
     def noise_model(self, freq: float) -> NoiseModel | None:
         """The discrete model at ``freq`` of the active terms; ``None`` when the channel is noise-free."""
@@ -126,12 +128,13 @@ def parse_terms(block, where: str) -> tuple[tuple[str, dict[str, float]], ...]:
         if given != expected:
             raise ValueError(f"{at}: {kind} takes the KF parameters {sorted(expected)}, got {sorted(given)}")
         params = {k: _number(term[k], f"{at}.{k}") for k in sorted(expected)}
-        if kind == "GM" and params["tau"] == 0:
-            raise ValueError(f"{at}.tau: a Gauss-Markov correlation time must be positive, got 0")
+        for name in PROCESSES[kind].kf_positive:
+            if params[name] == 0:
+                raise ValueError(f"{at}.{name}: {PROCESSES[kind].title} {name} must be positive, got 0")
         out.append((kind, params))
     kinds = [k for k, _ in out]
-    for kind in ("WN", "QN", "RW", "DR"):
-        if kinds.count(kind) > 1:
+    for kind, cls in PROCESSES.items():
+        if not cls.repeatable and kinds.count(kind) > 1:
             raise ValueError(f"{where}: {kind} appears {kinds.count(kind)} times; it may appear at most once")
     return tuple(out)
 

@@ -54,7 +54,7 @@ from estimator.gmwm import fit_many
 from estimator.inference import asymptotic_intervals, link_names
 from estimator.layout import layout_of
 from sim.files import read_config, write_atomic
-from sim.imu_models import NoiseModel
+from sim.imu_models import PROCESSES, NoiseModel
 from sim.imu_spec import CHANNELS, parse_terms
 from sim.scene import load_scene
 from sim.signals import true_signals
@@ -102,12 +102,12 @@ class Study:
     def parameters(self) -> list[tuple[int, str, str, float]]:
         """(component index, kind, KF name, true value) in the fitted model's canonical order
         (GM terms by increasing correlation time, as the estimator reports them)."""
-        order = ["WN", "QN", "GM", "RW", "DR"]
+        order = list(PROCESSES)  # the registry's canonical order
         terms = sorted(self.terms, key=lambda t: (order.index(t[0]), t[1].get("tau", 0.0)))
         out = []
         for i, (kind, params) in enumerate(terms):
-            gm = sum(1 for k, _ in terms[:i] if k == "GM") + 1 if kind == "GM" else 0
-            label = f"GM{gm}" if kind == "GM" and sum(k == "GM" for k, _ in terms) > 1 else kind
+            nth = sum(1 for k, _ in terms[:i] if k == kind) + 1
+            label = f"{kind}{nth}" if sum(k == kind for k, _ in terms) > 1 else kind
             for name in sorted(params, key=lambda s: (s != "sqrt_q", s)):
                 out.append((i, label, name, float(params[name])))
         return out

@@ -7,7 +7,9 @@ m/s^2 for an accelerometer); scales ``tau`` of the wavelet variance are in sampl
 from __future__ import annotations
 
 import abc
-from typing import ClassVar
+import math
+from collections.abc import Callable
+from typing import ClassVar, NamedTuple
 
 import equinox as eqx
 import jax
@@ -58,6 +60,33 @@ def _show(v) -> str:
     return repr(v.item()) if v.ndim == 0 else repr(v.tolist())
 
 
+class Link(NamedTuple):
+    """The link ``l = g(theta)`` of a parameter, the scale on which the estimator builds its
+    intervals (``l_hat -/+ z se``, mapped back), chosen so that ``l`` is unbounded and an interval
+    never leaves the parameter's domain.
+
+    ``inverse`` maps ``l`` back (arrays, traceable); ``inverse_float`` does the same for a Python
+    float and returns ``None`` where the bound lies beyond float64 (an interval unbounded above);
+    ``decreasing`` says that theta decreases as ``l`` grows (the bounds swap).
+    """
+
+    name: str
+    inverse: Callable[[Array], Array]
+    inverse_float: Callable[[float], float | None]
+    decreasing: bool = False
+
+
+LOG = Link("log", jnp.exp, lambda v: math.exp(max(v, -745.0)) if v < 709.0 else None)
+"""``l = log(theta)`` for a positive parameter (variances, sqrt_q, tau, omega, Q, |mu|)."""
+LOG_NEG_LOG = Link(
+    "log(-log)", lambda v: jnp.exp(-jnp.exp(v)), lambda v: math.exp(-math.exp(min(v, 709.0))), decreasing=True
+)
+"""``l = log(-log theta)`` for 0 < theta < 1 (the AR(1) coefficient phi = exp(-beta dt): l = log(beta dt))."""
+
+SAMPLING_CARD = r"""$$t_k = k\Delta t, \qquad \Delta t = \frac{1}{f}$$"""
+"""The sampling relation shared by the help cards (LaTeX, typeset by the app's KaTeX)."""
+
+
 class NoiseProcess(eqx.Module):
     """A discrete-time stochastic process of the GMWM model family.
 
@@ -65,14 +94,42 @@ class NoiseProcess(eqx.Module):
     ``gamma2``, ``phi``, ``mu``, ``q2``) and implement the same few methods, so that the
     estimator, the simulator and the reports speak to every process through this interface.
     Fields may carry leading batch dimensions (for ``vmap`` or broadcasting over parameters).
+
+    The class declares, once, everything the rest of the testbed needs to know about the process
+    (model strings, IMU specs, the estimator's intervals, model selection, the app, the reports):
+    its kind, whether it may repeat, its parameters with units and links, its help card; it is
+    made known by :func:`sim.imu_models.registry.register`.
     """
 
     kind: eqx.AbstractClassVar[str]
     """Short name used in model strings: ``WN``, ``RW``, ``GM``, ``DR`` or ``QN``."""
-    param_names: eqx.AbstractClassVar[tuple[str, ...]]
-    """Names of the discrete (estimated) parameters, in the order of ``to_unconstrained``."""
+    order: eqx.AbstractClassVar[int]
+    """Position in the canonical order of a model's terms (WN 10, QN 20, GM 30, RW 40, DR 50)."""
+    title: eqx.AbstractClassVar[str]
+    """Long name, e.g. ``White Noise``."""
+    summary: eqx.AbstractClassVar[str]
+    """One line for the app's list of processes."""
+    repeatable: ClassVar[bool] = False
+    """Whether a model may hold the process more than once (GM); two copies of the others would be
+    unidentifiable."""
+    param_units: eqx.AbstractClassVar[dict[str, str]]
+    """The discrete (estimated) parameters with their units, in the order of ``to_unconstrained``."""
     kf_units: eqx.AbstractClassVar[dict[str, str]]
     """Kalman-filter (continuous-time) parameter names with their units, ``◇`` the signal's unit."""
+    param_links: ClassVar[dict[str, Link]] = {}
+    """The link of each discrete parameter for intervals (:data:`LOG` where not named)."""
+    kf_links: ClassVar[dict[str, Link]] = {}
+    """The link of each KF parameter for intervals (:data:`LOG` where not named)."""
+    help_card: eqx.AbstractClassVar[str]
+    """The help card (HTML with LaTeX between ``$$``/``\\( \\)``): model, sampling, conversion, units."""
+    wv_fourth_cumulant: ClassVar[float | None] = None
+    """For a non-Gaussian process, ``144 kappa_4`` of its driving noise (see
+    :func:`estimator.inference.model_covariance`); ``None`` for a Gaussian or deterministic one."""
+    kf_positive: ClassVar[tuple[str, ...]] = ()
+    """KF parameters that are not amplitudes (GM's tau) and may not be 0 in an IMU specification,
+    where a zero amplitude means an absent term."""
+    param_names: ClassVar[tuple[str, ...]]
+    """Names of the discrete parameters (the keys of ``param_units``)."""
     amplitude_index: ClassVar[int] = 0
     """Index in ``to_unconstrained`` of ``log(a)``, where the wavelet variance is proportional to
     ``a`` with the other parameters fixed (sigma2, gamma2, q2, mu^2). The estimator uses it to
@@ -83,13 +140,13 @@ class NoiseProcess(eqx.Module):
         """The Kalman-filter table entries at sampling frequency ``freq`` (Hz)."""
 
     @abc.abstractmethod
-    @abc.abstractmethod
     def difference_spectrum(self, f: ArrayLike) -> Array:
         """Spectral density of the first difference ``x_k - x_{k-1}`` at frequency ``f``
         (cycles/sample, |f| <= 1/2; ◇^2 per cycle/sample), normalised so that its integral over
         (-1/2, 1/2) is the difference's variance. Finite for every process, random walk included;
         the spectrum of x itself is this divided by ``4 sin^2(pi f)``. Zero for a deterministic term."""
 
+    @abc.abstractmethod
     def theoretical_wv(self, tau: ArrayLike) -> Array:
         """Closed-form Haar (MODWT) wavelet variance at dyadic scales ``tau`` (samples)."""
 
@@ -106,6 +163,26 @@ class NoiseProcess(eqx.Module):
     def from_unconstrained(cls, u: Float[Array, " p"]) -> NoiseProcess:
         """Inverse of ``to_unconstrained``."""
 
+    @classmethod
+    @abc.abstractmethod
+    def link_values(cls, v: Float[Array, " p"], log_f: Array) -> tuple[list[Array], list[Array]]:
+        """The link values of the discrete and of the KF parameters (in the order of
+        ``param_units`` and ``kf_units``) at the unconstrained parameters ``v`` of this process,
+        ``log_f`` the log of the sampling frequency (Hz); exact and differentiable, for the
+        delta method. They are inverted by :meth:`param_link` / :meth:`kf_link`."""
+
+    @classmethod
+    def param_link(cls, name: str) -> Link:
+        return cls.param_links.get(name, LOG)
+
+    @classmethod
+    def kf_link(cls, name: str) -> Link:
+        return cls.kf_links.get(name, LOG)
+
+    @classmethod
+    def card_title(cls) -> str:
+        return f"{cls.title} ({cls.kind})"
+
     @property
     def params(self) -> dict[str, Array]:
         """The discrete parameters by name."""
@@ -115,6 +192,7 @@ class NoiseProcess(eqx.Module):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        names = cls.__dict__.get("param_names")
-        if isinstance(names, tuple):
-            cls.n_params = len(names)
+        units = cls.__dict__.get("param_units")
+        if isinstance(units, dict):
+            cls.param_names = tuple(units)
+            cls.n_params = len(units)

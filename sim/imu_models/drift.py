@@ -9,8 +9,10 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float, PRNGKeyArray
 
 from ._base import NoiseProcess, as_float, check_finite, check_freq
+from .registry import register
 
 
+@register
 class Drift(NoiseProcess):
     """A linear trend of rate ``omega`` (◇/s); per-sample increment ``mu = omega / f`` (◇).
 
@@ -21,8 +23,31 @@ class Drift(NoiseProcess):
     mu: Float[Array, "*batch"] = eqx.field(converter=as_float)
 
     kind: ClassVar[str] = "DR"
-    param_names: ClassVar[tuple[str, ...]] = ("mu",)
+    order: ClassVar[int] = 50
+    title: ClassVar[str] = "Drift"
+    summary: ClassVar[str] = "slowly varying deterministic trend component."
+    param_units: ClassVar[dict[str, str]] = {"mu": "◇"}
     kf_units: ClassVar[dict[str, str]] = {"omega": "◇/s"}
+    help_card: ClassVar[str] = r"""
+<h5>1) Continuous-time model</h5>
+<p>A deterministic drift is defined as a linear trend in time:</p>
+$$x(t) = x(0) + \omega\,t$$
+<p>where \(\omega\) is the drift rate.</p>
+<h5>2) Sampling at frequency \(f\)</h5>
+$$t_k = k\Delta t, \qquad \Delta t = \frac{1}{f}, \qquad x_k := x(t_k).$$
+<p>This gives</p>
+$$x_k = x(0) + \omega\,k\Delta t.$$
+<p>Equivalently, the discrete-time recursion is</p>
+$$x_{k+1} = x_k + \mu,$$
+<p>with the per-sample drift increment</p>
+$$\mu := \omega\Delta t = \frac{\omega}{f}.$$
+<h5>3) Parameter conversion</h5>
+<ul><li>Estimated parameter: \(\mu\) (drift increment per sample).</li>
+<li>Continuous drift rate: \(\omega = \mu/\Delta t = \mu f\).</li>
+<li>Returned DR parameter in the KF table: \(\omega\).</li></ul>
+<p>Units</p>
+$$[\omega] = \frac{\diamond}{\mathrm{s}}, \qquad [\mu] = \diamond.$$
+"""
 
     def __check_init__(self):
         check_finite(self.kind, "mu", self.mu)
@@ -60,3 +85,8 @@ class Drift(NoiseProcess):
     @classmethod
     def from_unconstrained(cls, u: Float[Array, " 1"]) -> Drift:
         return cls(jnp.exp(0.5 * u[0]))
+
+    @classmethod
+    def link_values(cls, v: Float[Array, " p"], log_f: Array) -> tuple[list[Array], list[Array]]:
+        """``log |mu| = v / 2`` (v = log mu^2); KF ``log omega = v / 2 + log f``."""
+        return [0.5 * v[0]], [0.5 * v[0] + log_f]

@@ -12,13 +12,15 @@ computed without cancellation (log1p, expm1 and series).
 
 from __future__ import annotations
 
+import math
 from typing import ClassVar
 
 import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float, PRNGKeyArray
 
-from ._base import NoiseProcess, _is_concrete, as_float, check_freq, check_positive
+from ._base import LOG_NEG_LOG, Link, NoiseProcess, _is_concrete, as_float, check_freq, check_positive
+from .registry import register
 
 _SERIES_TERMS = 24  # (1)^24/24! ~ 1.6e-24: the series below is exact to float64 for y <= 1
 
@@ -110,6 +112,7 @@ def _linear_recurrence(a: Array, b: Array) -> Array:
     return jax.lax.associative_scan(combine, (a, b))[1]
 
 
+@register
 class GaussMarkov(NoiseProcess):
     """First-order Gauss-Markov process as an AR(1): autoregression ``phi`` and innovation
     variance ``sigma2`` (◇^2). Physical GM terms have 0 < phi < 1; any |phi| < 1 is a valid AR(1)
@@ -122,9 +125,41 @@ class GaussMarkov(NoiseProcess):
     """``-log(phi) = beta / f``, carried exactly: phi near 1 cannot hold it (see :func:`ar1_haar_wv`)."""
 
     kind: ClassVar[str] = "GM"
-    param_names: ClassVar[tuple[str, ...]] = ("phi", "sigma2")
+    order: ClassVar[int] = 30
+    title: ClassVar[str] = "Gauss–Markov"
+    summary: ClassVar[str] = "correlated process with exponential memory."
+    repeatable: ClassVar[bool] = True
+    param_units: ClassVar[dict[str, str]] = {"phi": "1", "sigma2": "◇^2"}
     kf_units: ClassVar[dict[str, str]] = {"sqrt_q": "◇/√s", "tau": "s"}
+    help_card: ClassVar[str] = r"""
+<h5>1) Continuous-time model (Ornstein–Uhlenbeck / FOGM)</h5>
+$$\frac{dx(t)}{dt} = -\beta\,x(t) + w(t)$$
+$$\mathbb{E}[w(t)] = 0, \qquad \mathbb{E}[w(t)w(s)] = q\,\delta(t-s)$$
+<p>where \(\beta>0\) is the decay rate and \(q\) is the continuous-time noise intensity.</p>
+<h5>2) Sampling at frequency \(f\) and AR(1) reparametrization</h5>
+$$t_k = k\Delta t, \qquad \Delta t = \frac{1}{f}, \qquad x_k := x(t_k).$$
+<p>Over one sampling interval, the solution can be written as a deterministic decay term plus a driven term:</p>
+$$x_{k+1} = e^{-\beta\Delta t}\,x_k + \int_{t_k}^{t_{k+1}} e^{-\beta(t_{k+1}-s)}\,w(s)\,ds.$$
+<p>Define the AR(1) parameters</p>
+$$\phi := e^{-\beta\Delta t}, \qquad \eta_k := \int_{t_k}^{t_{k+1}} e^{-\beta(t_{k+1}-s)}\,w(s)\,ds,$$
+<p>which yields the discrete-time AR(1) form</p>
+$$x_{k+1} = \phi x_k + \eta_k, \qquad \eta_k \sim \mathcal{N}(0,\sigma^2).$$
+<p>Using \(\mathbb{E}[w(t)w(s)]=q\delta(t-s)\), the innovation variance is</p>
+$$\sigma^2 = \mathrm{Var}(\eta_k) = \frac{q}{2\beta}\left(1-e^{-2\beta\Delta t}\right).$$
+<h5>3) Parameter conversion</h5>
+<ul><li>Estimated parameters (discrete): \(\phi\) and \(\sigma^2\).</li>
+<li>Continuous decay rate: $$\beta = -\frac{\log(\phi)}{\Delta t}.$$</li>
+<li>Continuous intensity: $$q = \frac{2\beta\sigma^2}{1-e^{-2\beta\Delta t}}.$$</li>
+<li>Returned GM parameters in the KF table: \(\sqrt{q}\) and \(1/\beta\).</li></ul>
+<p>The quantity \(1/\beta\) is often called the correlation time, commonly denoted by \(\tau\).</p>
+<p>Units</p>
+$$[\beta] = \frac{1}{\mathrm{s}}, \qquad \left[\frac{1}{\beta}\right]=\mathrm{s}.$$
+$$[q] = \frac{\diamond^2}{\mathrm{s}}, \qquad \left[\sqrt{q}\right] = \frac{\diamond}{\sqrt{\mathrm{s}}}
+= \frac{\diamond}{\mathrm{s}\sqrt{\mathrm{Hz}}}.$$
+"""
     amplitude_index: ClassVar[int] = 1
+    param_links: ClassVar[dict[str, Link]] = {"phi": LOG_NEG_LOG}
+    kf_positive: ClassVar[tuple[str, ...]] = ("tau",)
 
     def __init__(self, phi: ArrayLike, sigma2: ArrayLike, beta_dt: ArrayLike | None = None):
         """``GaussMarkov(phi, sigma2)``; ``beta_dt = -log(phi)`` is derived from phi unless given
@@ -209,3 +244,13 @@ class GaussMarkov(NoiseProcess):
     def from_unconstrained(cls, u: Float[Array, " 2"]) -> GaussMarkov:
         beta_dt = jnp.exp(u[0])
         return cls(jnp.exp(-beta_dt), jnp.exp(u[1]), beta_dt)
+
+    @classmethod
+    def link_values(cls, v: Float[Array, " p"], log_f: Array) -> tuple[list[Array], list[Array]]:
+        """``log(beta dt) = v_0`` (phi's link), ``log sigma2 = v_1``; KF ``log sqrt_q = (log 2 + v_0 +
+        log f + v_1 - log(1 - exp(-2 beta dt))) / 2`` (from ``q = 2 beta sigma2 / (1 - exp(-2 beta dt))``)
+        and ``log tau = -v_0 - log f``: computed from ``log(beta dt)`` directly, never through phi,
+        which rounds to 1 for long correlation times."""
+        beta_dt = jnp.exp(v[0])
+        log_q = math.log(2.0) + v[0] + log_f + v[1] - jnp.log(-jnp.expm1(-2.0 * beta_dt))
+        return [v[0], v[1]], [0.5 * log_q, -v[0] - log_f]

@@ -10,24 +10,16 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, PRNGKeyArray
 
 from ._base import NoiseProcess
-from .drift import Drift
-from .gauss_markov import GaussMarkov
-from .quantization_noise import QuantizationNoise
-from .random_walk import RandomWalk
-from .white_noise import WhiteNoise
-
-PROCESSES: dict[str, type[NoiseProcess]] = {
-    cls.kind: cls for cls in (WhiteNoise, QuantizationNoise, GaussMarkov, RandomWalk, Drift)
-}
-"""Process classes by their model-string name, in canonical order."""
+from .registry import PROCESSES
 
 
 def parse_model(spec: str) -> tuple[str, ...]:
     """Split a model string into process names, e.g. ``"WN+GM+GM+RW"``.
 
     Terms are case-insensitive and separated by ``+``; ``k*GM`` (or ``kGM``) repeats a term.
-    WN, RW, DR and QN may appear at most once each (two of them would be unidentifiable);
-    GM any number of times. The result is in canonical order (WN, QN, GM..., RW, DR), so
+    The terms are the kinds of the registry (:data:`PROCESSES`); a kind that is not
+    ``repeatable`` (WN, RW, DR, QN: two of them would be unidentifiable) may appear at most
+    once, GM any number of times. The result is in canonical order (WN, QN, GM..., RW, DR), so
     the same set of terms always gives the same model whatever the order of the string.
     """
     if not isinstance(spec, str) or not spec.strip():
@@ -46,10 +38,12 @@ def parse_model(spec: str) -> tuple[str, ...]:
         if term not in PROCESSES or count < 1:
             raise ValueError(f"unknown model term {raw.strip()!r} in {spec!r}; valid terms: {valid}")
         kinds.extend([term] * count)
-    for kind in ("WN", "QN", "RW", "DR"):
-        if kinds.count(kind) > 1:
+    repeat = "/".join(k for k, c in PROCESSES.items() if c.repeatable) or "none"
+    for kind, cls in PROCESSES.items():
+        if not cls.repeatable and kinds.count(kind) > 1:
             raise ValueError(
-                f"model {spec!r} has {kinds.count(kind)} {kind} terms; {kind} may appear at most once (only GM may repeat)"
+                f"model {spec!r} has {kinds.count(kind)} {kind} terms; {kind} may appear at most once "
+                f"(only {repeat} may repeat)"
             )
     order = list(PROCESSES)
     return tuple(sorted(kinds, key=order.index))

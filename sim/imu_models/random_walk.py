@@ -9,9 +9,11 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float, PRNGKeyArray
 
-from ._base import NoiseProcess, as_float, check_freq, check_positive
+from ._base import SAMPLING_CARD, NoiseProcess, as_float, check_freq, check_positive
+from .registry import register
 
 
+@register
 class RandomWalk(NoiseProcess):
     """Sampled integral of white noise of intensity ``q`` (◇^2/s).
 
@@ -21,8 +23,36 @@ class RandomWalk(NoiseProcess):
     gamma2: Float[Array, "*batch"] = eqx.field(converter=as_float)
 
     kind: ClassVar[str] = "RW"
-    param_names: ClassVar[tuple[str, ...]] = ("gamma2",)
+    order: ClassVar[int] = 40
+    title: ClassVar[str] = "Random Walk"
+    summary: ClassVar[str] = "integrated white noise with long-term growth."
+    param_units: ClassVar[dict[str, str]] = {"gamma2": "◇^2"}
     kf_units: ClassVar[dict[str, str]] = {"sqrt_q": "◇/√s"}
+    help_card: ClassVar[str] = r"""
+<h5>1) Continuous-time model</h5>
+<p>A continuous-time random walk is defined as the integral of white noise:</p>
+$$\frac{dx(t)}{dt} = w(t)$$
+$$\mathbb{E}[w(t)] = 0, \qquad \mathbb{E}[w(t)w(s)] = q\,\delta(t-s)$$
+<p>Equivalently,</p>
+$$x(t) = \int_0^t w(\tau)\,d\tau.$$
+<h5>2) Sampling at frequency \(f\)</h5>
+""" + SAMPLING_CARD + r"""
+<p>The increment between two samples is</p>
+$$x(t_{k+1}) - x(t_k) = \int_{t_k}^{t_{k+1}} w(t)\,dt.$$
+<p>Using the covariance definition of white noise, the variance of this increment is</p>
+$$\mathrm{Var}\big(x(t_{k+1})-x(t_k)\big) = \int_{t_k}^{t_{k+1}}\int_{t_k}^{t_{k+1}} q\,\delta(t-s)\,dt\,ds = q\Delta t.$$
+<p>Therefore the discrete-time model is</p>
+$$x_{k+1} = x_k + \eta_k, \qquad \eta_k \sim \mathcal{N}(0,\gamma^2)$$
+<p>with</p>
+$$\gamma^2 = q\Delta t = \frac{q}{f}.$$
+<h5>3) Parameter conversion</h5>
+<ul><li>Estimated parameter: \(\gamma^2\) (variance of the increments).</li>
+<li>Continuous intensity: \(q = \gamma^2 / \Delta t = \gamma^2 f\).</li>
+<li>Returned RW parameter in the KF table: \(\sqrt{q}\).</li></ul>
+<p>Units follow the same convention introduced in the WN card.</p>
+$$[\gamma^2] = \diamond^2, \qquad [q] = \frac{\diamond^2}{\mathrm{s}}, \qquad
+[\sqrt{q}] = \frac{\diamond}{\sqrt{\mathrm{s}}} = \frac{\diamond}{\mathrm{s}\sqrt{\mathrm{Hz}}}.$$
+"""
 
     def __check_init__(self):
         check_positive(self.kind, "gamma2", self.gamma2)
@@ -59,3 +89,8 @@ class RandomWalk(NoiseProcess):
     @classmethod
     def from_unconstrained(cls, u: Float[Array, " 1"]) -> RandomWalk:
         return cls(jnp.exp(u[0]))
+
+    @classmethod
+    def link_values(cls, v: Float[Array, " p"], log_f: Array) -> tuple[list[Array], list[Array]]:
+        """``log gamma2 = v``; KF ``log sqrt_q = (v + log f) / 2`` (q = gamma2 f)."""
+        return [v[0]], [0.5 * (v[0] + log_f)]
