@@ -1,8 +1,9 @@
 """Fits and what the Summary tab shows and downloads, free of any web framework.
 
-The JSON object is exactly ``gmwm fit --json``'s (same reader, same ``estimator.gmwm.fit`` call,
-same ``faces.fit_cmd.add_intervals``), so the page, its downloads and the command agree digit for
-digit. Values are shown as ``gmwm fit`` prints them (``%.6e``).
+The JSON object is exactly ``gmwm fit --json``'s and the tables are its rows: both come from the
+one report layer, :mod:`estimator.report` (same reader, same fit, same intervals), so the page, its
+downloads and the command agree digit for digit. Values are shown as ``gmwm fit`` prints them
+(``%.6e``); the model boxes are the registered processes (:data:`sim.imu_models.PROCESSES`).
 """
 
 from __future__ import annotations
@@ -13,96 +14,86 @@ import json
 import math
 from collections.abc import Callable
 
-COMPONENTS = ("WN", "QN", "GM", "RW", "DR")
-"""The model string's order: the README's ``WN+QN+GM+GM+RW+DR``, whatever order the boxes were ticked in."""
+from estimator import report
+
+MAX_REPEAT = 5
+"""The most copies of a repeatable process (GM) the app's count field allows."""
+
+
+def components() -> tuple[str, ...]:
+    """The model boxes in the model string's order (the README's ``WN+QN+GM+GM+RW+DR``, whatever
+    order the boxes were ticked in): the registered kinds."""
+    from sim.imu_models import PROCESSES
+
+    return tuple(PROCESSES)
+
+
+def repeatable() -> tuple[str, ...]:
+    """The kinds that the count field repeats (GM)."""
+    from sim.imu_models import PROCESSES
+
+    return tuple(k for k, c in PROCESSES.items() if c.repeatable)
+
+
+def model_boxes() -> dict[str, str]:
+    """The choices of the model checkbox group: ``{kind: label}``, one per registered process."""
+    return {k: k for k in components()}
 
 
 def model_string(terms: list[str] | tuple[str, ...], gm_count: int = 1) -> str:
-    """``WN+GM+GM+RW`` from the ticked terms (GM repeated ``gm_count`` times, 1 to 5)."""
+    """``WN+GM+GM+RW`` from the ticked terms (each repeatable kind, GM, repeated ``gm_count``
+    times, 1 to :data:`MAX_REPEAT`)."""
+    kinds = components()
     if not terms:
-        raise ValueError("tick at least one model component (WN, RW, GM, DR, QN)")
-    bad = [t for t in terms if t not in COMPONENTS]
+        raise ValueError(f"tick at least one model component ({', '.join(kinds)})")
+    bad = [t for t in terms if t not in kinds]
     if bad:
         raise ValueError(f"unknown model component {bad[0]!r}")
-    if "GM" in terms and not (isinstance(gm_count, int) and 1 <= gm_count <= 5):
-        raise ValueError(f"the number of GM terms must be 1 to 5, got {gm_count!r}")
+    rep = repeatable()
+    for t in rep:
+        if t in terms and not (isinstance(gm_count, int) and 1 <= gm_count <= MAX_REPEAT):
+            raise ValueError(f"the number of {t} terms must be 1 to {MAX_REPEAT}, got {gm_count!r}")
     out: list[str] = []
-    for t in COMPONENTS:
+    for t in kinds:
         if t in terms:
-            out += [t] * (gm_count if t == "GM" else 1)
+            out += [t] * (gm_count if t in rep else 1)
     return "+".join(out)
 
 
 def run_fit(values, model: str, freq: float, *, robust: bool = False, eff: float = 0.6, weighting: str = "diag",
             ci: str | None = None, B: int = 100, seed: int = 0, file: str = "", column: str | None = None,
             progress: Callable[[str], None] = lambda s: None):
-    """The GMWM fit and its JSON object (``gmwm fit --json``'s, with intervals when ``ci``).
-    ``progress`` hears each stage, so that the page can say where a long fit is."""
+    """The GMWM fit and its JSON object (``gmwm fit --json``'s, with intervals when ``ci``):
+    :func:`estimator.report.fit_with_intervals`. ``progress`` hears each stage, so that the page can
+    say where a long fit is."""
     if not (freq and freq > 0 and math.isfinite(freq)):
         raise ValueError(f"the sampling frequency must be a finite number of Hz > 0, got {freq!r}")
     from sim.imu_models import parse_model
 
     parse_model(model)
     progress("compiling and fitting (the first fit of a model compiles for 15-60 s; later ones reuse the cache)")
-    import jax.numpy as jnp
-
-    from estimator.gmwm import fit
-    from faces.fit_cmd import add_intervals
-
-    result = fit(jnp.asarray(values), model, freq, robust=robust, eff=eff, weighting=weighting)
-    obj = result.to_dict() | {"file": file, "column": column}
-    if ci == "asymptotic":
-        progress("delta-method intervals")
-        from estimator.inference import asymptotic_intervals
-
-        obj = add_intervals(obj, asymptotic_intervals(result), {})
-    elif ci == "bootstrap":
-        progress(f"parametric bootstrap, {B} replications")
-        from estimator.inference import bootstrap
-
-        boot = bootstrap(result, seed, B)
-        obj = add_intervals(obj, boot.intervals, {"B": B, "seed": seed, "bootstrap_p_value": float(boot.p_value),
-                                                  "converged": float(jnp.mean(boot.converged))})
+    result, obj = report.fit_with_intervals(values, model, freq, robust=robust, eff=eff, weighting=weighting, ci=ci,
+                                            b=B, seed=seed, file=file, column=column, progress=progress)
     progress("plotting")
     return result, obj
 
 
 def _ci(ci) -> str:
-    return "n/a (at boundary)" if ci is None else f"[{ci[0]:.4e}, {ci[1]:.4e}]"
+    """An interval as ``gmwm fit`` prints it: ``[lo, hi]``, ``[lo, inf)``, or the boundary note."""
+    return report.interval_text(ci)
 
 
 def tables(d: dict, unit: str) -> tuple[list[str], list[list[str]], list[str], list[list[str]]]:
     """Headers and rows of the two Summary tables (estimated parameters; KF parameters with units),
-    formatted as ``gmwm fit`` prints them."""
-    has_ci = "inference" in d
-    ci_head = [f"{d['inference']['level']:.0%} CI"] if has_ci else []  # the method is named by gof_text
-    est, kf = [], []
-    counts: dict[str, int] = {}
-    for c in d["components"]:
-        counts[c["kind"]] = counts.get(c["kind"], 0) + 1
-        term = c["kind"] + (str(counts[c["kind"]]) if sum(x["kind"] == c["kind"] for x in d["components"]) > 1 else "")
-        note = "at boundary" if c["at_boundary"] else ""  # explained under the table (a narrow column)
-        for name, value in c["estimated"].items():
-            est.append([term, name, f"{value:.6e}"] + ([_ci(c["estimated_ci"][name])] if has_ci else []) + [note])
-            note = ""
-        for name, value in c["kf"].items():
-            kf.append([term, name, f"{value:.6e}"] + ([_ci(c["ci"][name])] if has_ci else [])
-                      + [c["units"][name].replace("◇", unit or "◇")])
-    return (["term", "parameter", "value", *ci_head, "note"], est, ["term", "parameter", "value", *ci_head, "unit"], kf)
+    formatted as ``gmwm fit`` prints them (the method of the intervals is named by :func:`gof_text`;
+    a repeated kind is numbered, GM1, GM2; the boundary note has its own narrow column)."""
+    eh, est = report.estimated_table(d, numbered=True, note_column=True, with_method=False)
+    kh, kf = report.kf_table(d, unit, numbered=True, with_method=False)
+    return eh, est, kh, kf
 
 
 def gof_text(d: dict) -> str:
-    pv = "n/a" if d["p_value"] is None else format(d["p_value"], ".4g")
-    text = (f"Objective {d['objective']:.4f} on {d['dof']} degrees of freedom (J = {d['levels']}, {d['weighting']} "
-            f"weighting); goodness-of-fit p-value {pv}; {'converged' if d['converged'] else 'NOT converged'} in "
-            f"{d['num_steps']} steps.")
-    inf = d.get("inference")
-    if inf and "B" in inf:
-        text += (f" Parametric bootstrap: B = {inf['B']} ({inf['converged']:.0%} converged), bootstrap goodness-of-fit "
-                 f"p-value {inf['bootstrap_p_value']:.4g}.")
-    elif inf:
-        text += " Intervals by the delta method from the GMWM sandwich covariance, on the log scale."
-    return text
+    return report.gof_text(d, sentence=True)
 
 
 def kf_csv(d: dict, unit: str) -> str:

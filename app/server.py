@@ -90,9 +90,9 @@ def build_ui():
         ui.input_text("unit", "Signal unit ◇", "◇"),
         ui.input_checkbox("robust", "Robust wavelet variance (Tukey biweight)", False),
         ui.h5("Model"),
-        ui.input_checkbox_group("terms", None, {"WN": "WN", "RW": "RW", "GM": "GM", "DR": "DR", "QN": "QN"},
-                                inline=True),
-        ui.input_numeric("gm_count", "Number of GM terms", 1, min=1, max=5, step=1),
+        ui.input_checkbox_group("terms", None, results.model_boxes(), inline=True),
+        ui.input_numeric("gm_count", f"Number of {'/'.join(results.repeatable()) or 'GM'} terms", 1, min=1,
+                         max=results.MAX_REPEAT, step=1),
         ui.input_select("weighting", "Weighting", {"diag": "diagonal", "full": "full"}),
         ui.input_select("ci", "Intervals", {"none": "none", "asymptotic": "asymptotic (delta method)",
                                             "bootstrap": "parametric bootstrap"}),
@@ -103,7 +103,7 @@ def build_ui():
         ui.output_ui("fit_status"),
         width=300,
     )
-    cards = [ui.card(ui.card_header(title), ui.HTML(body)) for title, body in help.CARDS.values()]
+    cards = [ui.card(ui.card_header(title), ui.HTML(body)) for title, body in help.cards().values()]
     return ui.page_sidebar(
         sidebar,
         KATEX_HEAD,
@@ -115,7 +115,7 @@ def build_ui():
                          value="wv"),
             ui.nav_panel("Summary", ui.output_ui("summary"), value="summary"),
             ui.nav_panel("Help & About",
-                         ui.div(ui.HTML(help.INTRO), *cards, ui.HTML(help.ABOUT), id="help-content"), value="help"),
+                         ui.div(ui.HTML(help.intro()), *cards, ui.HTML(help.ABOUT), id="help-content"), value="help"),
             id="tabs",
         ),
         title="GMWM: IMU noise modelling",

@@ -23,7 +23,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser("fit", help="GMWM fit of a noise model to one column of a CSV/text file")
     add_input_arguments(p)
     p.add_argument("--freq", type=float, required=True, help="sampling frequency in Hz")
-    p.add_argument("--model", required=True, help="e.g. WN+GM+RW (terms WN, QN, GM, RW, DR; GM may repeat)")
+    p.add_argument("--model", required=True, help="e.g. WN+GM+RW (the registered processes: WN, QN, GM, RW, DR, ...; "
+                                                    "GM may repeat; a bad term lists them all)")
     p.add_argument("--robust", action="store_true", help="robust (Tukey biweight) wavelet variance")
     p.add_argument("--eff", type=float, default=0.6, help="Gaussian efficiency of the robust estimator")
     p.add_argument("--weighting", default="diag", choices=["diag", "full"])
@@ -40,66 +41,34 @@ def add_parser(sub) -> None:
 
 
 def add_intervals(obj: dict, intervals, extra: dict) -> dict:
-    """Put ``"ci"`` (KF parameters) and ``"estimated_ci"`` beside each component's ``kf`` and
-    ``estimated`` in the JSON object (``[lo, hi]``, or null for a component at its boundary)."""
-    for comp, row in zip(obj["components"], intervals.table(), strict=True):
-        comp["ci"] = {k: None if v is None else list(v) for k, v in row["kf"].items()}
-        comp["estimated_ci"] = {k: None if v is None else list(v) for k, v in row["estimated"].items()}
-    obj["inference"] = {"method": intervals.method, "level": intervals.level} | extra
-    return obj
+    """``estimator.report.add_intervals`` (kept here for callers of the earlier name)."""
+    from estimator.report import add_intervals as add
 
-
-def _ci_text(ci) -> str:
-    if ci is None:
-        return "n/a (at boundary)"
-    return f"[{ci[0]:.4e}, " + ("inf)" if ci[1] is None else f"{ci[1]:.4e}]")
+    return add(obj, intervals, extra)
 
 
 def summary(result, unit: str, d: dict | None = None) -> str:
     """The application's Summary: estimated (discrete) parameters, then the KF table with units
-    (with a 95% interval column when ``d``, the JSON object, carries intervals)."""
+    (with a 95% interval column when ``d``, the JSON object, carries intervals); the rows are
+    :mod:`estimator.report`'s."""
+    from estimator import report
     from faces.report import table
 
     d = result.to_dict() if d is None else d
-    has_ci = "inference" in d
-    est_rows, kf_rows = [], []
-    for c in d["components"]:
-        note = " (at boundary: not supported by the data)" if c["at_boundary"] else ""
-        for name, value in c["estimated"].items():
-            ci = [_ci_text(c["estimated_ci"][name])] if has_ci else []
-            est_rows.append([c["kind"], name, f"{value:.6e}" + note] + ci)
-            note = ""
-        for name, value in c["kf"].items():
-            kf_rows.append([c["kind"], name, f"{value:.6e}"] + ([_ci_text(c["ci"][name])] if has_ci else [])
-                           + [c["units"][name].replace("◇", unit)])
-    pv = "n/a" if d["p_value"] is None else format(d["p_value"], ".4g")
-    gof = (
-        f"objective {d['objective']:.4f} on {d['dof']} degrees of freedom (J = {d['levels']}, "
-        f"{d['weighting']} weighting), goodness-of-fit p-value {pv}; "
-        f"{'converged' if d['converged'] else 'NOT converged'} in {d['num_steps']} steps"
-    )
-    ci_head, inf_line = "", ""
-    if has_ci:
-        inf = d["inference"]
-        ci_head = f"{inf['level']:.0%} CI ({inf['method']})"
-        if "B" in inf:
-            inf_line = (f"parametric bootstrap: B = {inf['B']} replications ({inf['converged']:.0%} converged), "
-                        f"bootstrap goodness-of-fit p-value {inf['bootstrap_p_value']:.4g}")
-        else:
-            inf_line = "intervals by the delta method from the GMWM sandwich covariance, on the log scale"
+    inf_line = report.inference_text(d)
     return "\n".join(
         [
-            f"GMWM fit of {d['model']} at {d['freq']:g} Hz, N = {d['n']}, {'robust' if d['robust'] else 'classic'} WV",
+            report.fit_header(d),
             "",
             "Estimated parameters",
-            table(["term", "parameter", "value"] + ([ci_head] if has_ci else []), est_rows),
+            table(*report.estimated_table(d)),
             "",
             "Kalman-filter parameters",
-            table(["term", "parameter", "value"] + ([ci_head] if has_ci else []) + ["unit"], kf_rows),
+            table(*report.kf_table(d, unit)),
             "",
-            gof,
+            report.gof_text(d),
         ]
-        + ([inf_line] if has_ci else [])
+        + ([inf_line] if inf_line else [])
     )
 
 
@@ -119,31 +88,11 @@ def run(args: argparse.Namespace) -> int:
     values = read_input(args)
 
     enable_compile_cache()
-    import jax.numpy as jnp
+    from estimator.report import fit_with_intervals
 
-    from estimator.gmwm import fit
-
-    result = fit(
-        jnp.asarray(values),
-        args.model,
-        args.freq,
-        robust=args.robust,
-        eff=args.eff,
-        weighting=args.weighting,
-        levels=args.levels,
-    )
-    obj = result.to_dict() | {"file": str(args.file), "column": args.column}
-    if args.ci == "asymptotic":
-        from estimator.inference import asymptotic_intervals
-
-        obj = add_intervals(obj, asymptotic_intervals(result), {})
-    elif args.ci == "bootstrap":
-        from estimator.inference import bootstrap
-
-        boot = bootstrap(result, args.seed, n_boot)
-        obj = add_intervals(obj, boot.intervals, {"B": n_boot, "seed": args.seed,
-                                                  "bootstrap_p_value": float(boot.p_value),
-                                                  "converged": float(jnp.mean(boot.converged))})
+    result, obj = fit_with_intervals(values, args.model, args.freq, robust=args.robust, eff=args.eff,
+                                     weighting=args.weighting, levels=args.levels, ci=args.ci, b=n_boot,
+                                     seed=args.seed, file=str(args.file), column=args.column)
     text = dumps(obj)
     if args.out:
         write_atomic(args.out, text + "\n")

@@ -31,43 +31,16 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _ci_text(ci) -> str:
-    if ci is None:
-        return "n/a"
-    return f"[{ci[0]:.4e}, " + ("inf)" if ci[1] is None else f"{ci[1]:.4e}]")
-
-
-def _fmt(v, spec=".4g") -> str:
-    return "n/a" if v is None else format(v, spec)
-
-
 def report(sel, unit: str, top: int) -> str:
-    """The ranking table, then the KF table (with 95% intervals) of the best ``top`` models."""
+    """The ranking table, then the KF table (with 95% intervals) of the best ``top`` models; the
+    rows are :mod:`estimator.report`'s."""
+    from estimator import report as rep
     from faces.report import table
 
     d = sel.to_dict()
-    crit = "bootstrap" if d["criterion"] == "bootstrap" else "asymptotic"
-    head = (f"Model selection at {d['freq']:g} Hz, N = {d['n']}, J = {d['levels']}, {d['weighting']} weighting, "
-            f"{'robust' if d['robust'] else 'classic'} WV: {len(d['ranking'])} candidates fitted as sub-models of "
-            f"{d['union']}; WIC = objective + optimism ({crit}" + (f", B = {d['B']}" if d["B"] else "") + ")")
-    rows = []
-    for r in d["ranking"]:
-        note = "a component at its boundary" if r["degenerate"] else ""
-        rows.append([str(r["rank"]), r["model"], str(r["n_params"]), f"{r['wic']:.3f}", f"{r['objective']:.3f}",
-                     f"{r['penalty']:.3f}", _fmt(r["p_value"]), note])
-    lines = [head, "", table(["rank", "model", "p", "WIC", "objective", "penalty", "p-value", "note"], rows)]
+    lines = [rep.selection_header(d), "", table(*rep.ranking_table(d))]
     for r in d["ranking"][: max(top, 1)]:
-        kf_rows = []
-        for c in r["components"]:
-            edge = " (at boundary)" if c["at_boundary"] else ""
-            for name, value in c["kf"].items():
-                ci = c["ci"][name]
-                kf_rows.append([c["kind"] + edge, name, f"{value:.6e}", _ci_text(ci),
-                                c["units"][name].replace("◇", unit)])
-                edge = ""
-        lines += ["", f"#{r['rank']} {r['model']}: WIC {r['wic']:.3f}, objective {r['objective']:.3f}, "
-                      f"p-value {_fmt(r['p_value'])}",
-                  table(["term", "KF", "value", "95% CI (asymptotic)", "unit"], kf_rows)]
+        lines += ["", rep.ranked_model_line(r), table(*rep.selection_kf_table(r, unit))]
     lines += ["", f"chosen model: {d['best']}"]
     return "\n".join(lines)
 
