@@ -11,7 +11,7 @@ imported here, so that a new process is one new file.
 import importlib as _importlib
 import pkgutil as _pkgutil
 
-from ._base import LOG, LOG_NEG_LOG, Link, NoiseProcess, check_freq
+from ._base import LOG, LOG_NEG_LOG, Link, NoiseProcess, as_float, check_finite, check_freq, check_positive
 from .drift import Drift
 from .gauss_markov import GaussMarkov, ar1_haar_wv
 from .model import NoiseModel, parse_model
@@ -36,7 +36,10 @@ __all__ = [
     "RandomWalk",
     "WhiteNoise",
     "ar1_haar_wv",
+    "as_float",
+    "check_finite",
     "check_freq",
+    "check_positive",
     "parse_model",
     "register",
     "registered",
