@@ -101,3 +101,27 @@ def test_tables_and_downloads():
     assert (nd, rw) == (0.001, 3e-5) and "GM term with tau = 50 s" in how
     assert results.sensor_of("gyro_x") == "gyroscope" and results.sensor_of("acc_y") == "accelerometer"
     assert results.sensor_of("col3") is None
+
+
+def test_open_ended_interval_renders_as_the_cli():
+    # an upper bound beyond float64 is null in the JSON: the CLI prints [lo, inf); the app used to raise TypeError
+    from faces.fit_cmd import summary
+
+    assert results._ci((1.0, None)) == "[1.0000e+00, inf)"
+    assert results._ci(None) == "n/a (at boundary)"
+    assert results._ci([2e-3, 3e-3]) == "[2.0000e-03, 3.0000e-03]"
+    d = json.loads(json.dumps(FIT))
+    for c in d["components"]:
+        c["ci"] = {k: None if c["at_boundary"] else [v / 2, None] for k, v in c["kf"].items()}
+        c["estimated_ci"] = {k: None if c["at_boundary"] else [v / 2, v * 2] for k, v in c["estimated"].items()}
+    d["inference"] = {"method": "asymptotic", "level": 0.95}
+    _, er, kh, kr = results.tables(d, "rad/s")
+    assert kh[3] == "95% CI" and kr[0][3] == "[5.0000e-04, inf)" and kr[1][3] == "n/a (at boundary)"
+    assert er[0][3] == "[1.0000e-04, 4.0000e-04]"
+
+    class Fit:  # what summary() reads besides the JSON object
+        def to_dict(self):
+            return d
+
+    cli = summary(Fit(), "rad/s", d)
+    assert "[5.0000e-04, inf)" in cli  # the same text in the CLI's table
