@@ -99,9 +99,10 @@ def unit_text(units: dict, name: str, unit: str | None) -> str:
     return units[name].replace("◇", unit or "◇")
 
 
-def term_labels(components: list[dict]) -> list[str]:
-    """Each component's kind, numbered (``GM1``, ``GM2``) where its kind appears more than once."""
-    kinds = [c["kind"] for c in components]
+def term_labels(components: list) -> list[str]:
+    """Each component's kind, numbered (``GM1``, ``GM2``) where its kind appears more than once;
+    ``components`` are kinds or JSON components (with a ``"kind"``)."""
+    kinds = [c["kind"] if isinstance(c, dict) else c for c in components]
     return [k + (str(kinds[: i + 1].count(k)) if kinds.count(k) > 1 else "") for i, k in enumerate(kinds)]
 
 

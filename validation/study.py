@@ -53,6 +53,7 @@ from tqdm.auto import tqdm
 from estimator.gmwm import fit_many
 from estimator.inference import asymptotic_intervals, link_names
 from estimator.layout import layout_of
+from estimator.report import term_labels
 from sim.files import read_config, write_atomic
 from sim.imu_models import PROCESSES, NoiseModel
 from sim.imu_spec import CHANNELS, parse_terms
@@ -105,9 +106,8 @@ class Study:
         order = list(PROCESSES)  # the registry's canonical order
         terms = sorted(self.terms, key=lambda t: (order.index(t[0]), t[1].get("tau", 0.0)))
         out = []
-        for i, (kind, params) in enumerate(terms):
-            nth = sum(1 for k, _ in terms[:i] if k == kind) + 1
-            label = f"{kind}{nth}" if sum(k == kind for k, _ in terms) > 1 else kind
+        labels = term_labels([k for k, _ in terms])  # GM1, GM2 where a kind repeats: the reports' labels
+        for i, ((_, params), label) in enumerate(zip(terms, labels, strict=True)):
             for name in sorted(params, key=lambda s: (s != "sqrt_q", s)):
                 out.append((i, label, name, float(params[name])))
         return out
