@@ -52,10 +52,22 @@ def fit_object(result, file: str = "", column=None, intervals=None, extra: dict 
     return obj
 
 
-def fit_with_intervals(values, model: str, freq: float, *, robust: bool = False, eff: float = 0.6,
-                       weighting: str = "diag", levels: int | None = None, ci: str | None = None, b: int = 100,
-                       seed: int = 0, file: str = "", column=None,
-                       progress: Callable[[str], None] = lambda s: None):
+def fit_with_intervals(
+    values,
+    model: str,
+    freq: float,
+    *,
+    robust: bool = False,
+    eff: float = 0.6,
+    weighting: str = "diag",
+    levels: int | None = None,
+    ci: str | None = None,
+    b: int = 100,
+    seed: int = 0,
+    file: str = "",
+    column=None,
+    progress: Callable[[str], None] = lambda s: None,
+):
     """The GMWM fit of ``values`` and its JSON object (:func:`fit_object`), with asymptotic or
     parametric-bootstrap (``b`` replications, ``seed``) intervals when ``ci`` asks for them.
     ``progress`` hears each stage. Returns ``(result, obj)``."""
@@ -76,8 +88,12 @@ def fit_with_intervals(values, model: str, freq: float, *, robust: bool = False,
         from estimator.inference import bootstrap
 
         boot = bootstrap(result, seed, b)
-        extra = {"B": b, "seed": seed, "bootstrap_p_value": float(boot.p_value),
-                 "converged": float(jnp.mean(boot.converged))}
+        extra = {
+            "B": b,
+            "seed": seed,
+            "bootstrap_p_value": float(boot.p_value),
+            "converged": float(jnp.mean(boot.converged)),
+        }
         return result, fit_object(result, file, column, boot.intervals, extra)
     return result, fit_object(result, file, column)
 
@@ -114,8 +130,9 @@ def ci_head(d: dict, with_method: bool = True) -> list[str]:
     return [f"{inf['level']:.0%} CI" + (f" ({inf['method']})" if with_method else "")]
 
 
-def estimated_table(d: dict, *, numbered: bool = False, note_column: bool = False,
-                    with_method: bool = True) -> tuple[list[str], list[list[str]]]:
+def estimated_table(
+    d: dict, *, numbered: bool = False, note_column: bool = False, with_method: bool = True
+) -> tuple[list[str], list[list[str]]]:
     """Headers and rows of the estimated (discrete) parameters of a fit's JSON object ``d``: term,
     parameter, value, interval (when computed); a component at its boundary is noted on its first
     row, after the value (``(at boundary: not supported by the data)``) or, with ``note_column``,
@@ -135,8 +152,9 @@ def estimated_table(d: dict, *, numbered: bool = False, note_column: bool = Fals
     return ["term", "parameter", "value", *ci_head(d, with_method)] + (["note"] if note_column else []), rows
 
 
-def kf_table(d: dict, unit: str | None, *, numbered: bool = False,
-             with_method: bool = True) -> tuple[list[str], list[list[str]]]:
+def kf_table(
+    d: dict, unit: str | None, *, numbered: bool = False, with_method: bool = True
+) -> tuple[list[str], list[list[str]]]:
     """Headers and rows of the Kalman-filter table of a fit's JSON object ``d``: term, parameter,
     value, interval (when computed), unit."""
     has_ci = "inference" in d
@@ -144,8 +162,11 @@ def kf_table(d: dict, unit: str | None, *, numbered: bool = False,
     rows = []
     for term, c in zip(labels, d["components"], strict=True):
         for name, value in c["kf"].items():
-            rows.append([term, name, f"{value:.6e}"] + ([interval_text(c["ci"][name])] if has_ci else [])
-                        + [unit_text(c["units"], name, unit)])
+            rows.append(
+                [term, name, f"{value:.6e}"]
+                + ([interval_text(c["ci"][name])] if has_ci else [])
+                + [unit_text(c["units"], name, unit)]
+            )
     return ["term", "parameter", "value", *ci_head(d, with_method), "unit"], rows
 
 
@@ -158,10 +179,14 @@ def gof_text(d: dict, sentence: bool = False) -> str:
     convergence; ``sentence`` gives the app's form (with the intervals' method), else the CLI's line."""
     conv = f"{'converged' if d['converged'] else 'NOT converged'} in {d['num_steps']} steps"
     if not sentence:
-        return (f"objective {d['objective']:.4f} on {d['dof']} degrees of freedom (J = {d['levels']}, "
-                f"{d['weighting']} weighting), goodness-of-fit p-value {p_value_text(d['p_value'])}; {conv}")
-    text = (f"Objective {d['objective']:.4f} on {d['dof']} degrees of freedom (J = {d['levels']}, {d['weighting']} "
-            f"weighting); goodness-of-fit p-value {p_value_text(d['p_value'])}; {conv}.")
+        return (
+            f"objective {d['objective']:.4f} on {d['dof']} degrees of freedom (J = {d['levels']}, "
+            f"{d['weighting']} weighting), goodness-of-fit p-value {p_value_text(d['p_value'])}; {conv}"
+        )
+    text = (
+        f"Objective {d['objective']:.4f} on {d['dof']} degrees of freedom (J = {d['levels']}, {d['weighting']} "
+        f"weighting); goodness-of-fit p-value {p_value_text(d['p_value'])}; {conv}."
+    )
     line = inference_text(d)
     return text + (f" {line[0].upper()}{line[1:]}." if line else "")
 
@@ -172,14 +197,15 @@ def inference_text(d: dict) -> str:
     if not inf:
         return ""
     if "B" in inf:
-        return (f"parametric bootstrap: B = {inf['B']} replications ({inf['converged']:.0%} converged), "
-                f"bootstrap goodness-of-fit p-value {inf['bootstrap_p_value']:.4g}")
+        return (
+            f"parametric bootstrap: B = {inf['B']} replications ({inf['converged']:.0%} converged), "
+            f"bootstrap goodness-of-fit p-value {inf['bootstrap_p_value']:.4g}"
+        )
     return "intervals by the delta method from the GMWM sandwich covariance, on the log scale"
 
 
 def fit_header(d: dict) -> str:
-    return (f"GMWM fit of {d['model']} at {d['freq']:g} Hz, N = {d['n']}, "
-            f"{'robust' if d['robust'] else 'classic'} WV")
+    return f"GMWM fit of {d['model']} at {d['freq']:g} Hz, N = {d['n']}, {'robust' if d['robust'] else 'classic'} WV"
 
 
 def ranking_table(d: dict) -> tuple[list[str], list[list[str]]]:
@@ -187,8 +213,18 @@ def ranking_table(d: dict) -> tuple[list[str], list[list[str]]]:
     rows = []
     for r in d["ranking"]:
         note = "a component at its boundary" if r["degenerate"] else ""
-        rows.append([str(r["rank"]), r["model"], str(r["n_params"]), f"{r['wic']:.3f}", f"{r['objective']:.3f}",
-                     f"{r['penalty']:.3f}", p_value_text(r["p_value"]), note])
+        rows.append(
+            [
+                str(r["rank"]),
+                r["model"],
+                str(r["n_params"]),
+                f"{r['wic']:.3f}",
+                f"{r['objective']:.3f}",
+                f"{r['penalty']:.3f}",
+                p_value_text(r["p_value"]),
+                note,
+            ]
+        )
     return ["rank", "model", "p", "WIC", "objective", "penalty", "p-value", "note"], rows
 
 
@@ -198,19 +234,30 @@ def selection_kf_table(r: dict, unit: str | None) -> tuple[list[str], list[list[
     for c in r["components"]:
         edge = " (at boundary)" if c["at_boundary"] else ""
         for name, value in c["kf"].items():
-            rows.append([c["kind"] + edge, name, f"{value:.6e}", interval_text(c["ci"][name], "n/a"),
-                         unit_text(c["units"], name, unit)])
+            rows.append(
+                [
+                    c["kind"] + edge,
+                    name,
+                    f"{value:.6e}",
+                    interval_text(c["ci"][name], "n/a"),
+                    unit_text(c["units"], name, unit),
+                ]
+            )
             edge = ""
     return ["term", "KF", "value", "95% CI (asymptotic)", "unit"], rows
 
 
 def selection_header(d: dict) -> str:
     crit = "bootstrap" if d["criterion"] == "bootstrap" else "asymptotic"
-    return (f"Model selection at {d['freq']:g} Hz, N = {d['n']}, J = {d['levels']}, {d['weighting']} weighting, "
-            f"{'robust' if d['robust'] else 'classic'} WV: {len(d['ranking'])} candidates fitted as sub-models of "
-            f"{d['union']}; WIC = objective + optimism ({crit}" + (f", B = {d['B']}" if d["B"] else "") + ")")
+    return (
+        f"Model selection at {d['freq']:g} Hz, N = {d['n']}, J = {d['levels']}, {d['weighting']} weighting, "
+        f"{'robust' if d['robust'] else 'classic'} WV: {len(d['ranking'])} candidates fitted as sub-models of "
+        f"{d['union']}; WIC = objective + optimism ({crit}" + (f", B = {d['B']}" if d["B"] else "") + ")"
+    )
 
 
 def ranked_model_line(r: dict) -> str:
-    return (f"#{r['rank']} {r['model']}: WIC {r['wic']:.3f}, objective {r['objective']:.3f}, "
-            f"p-value {p_value_text(r['p_value'])}")
+    return (
+        f"#{r['rank']} {r['model']}: WIC {r['wic']:.3f}, objective {r['objective']:.3f}, "
+        f"p-value {p_value_text(r['p_value'])}"
+    )

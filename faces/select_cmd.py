@@ -13,8 +13,8 @@ def add_parser(sub) -> None:
     add_input_arguments(p)
     p.add_argument("--freq", type=float, required=True, help="sampling frequency in Hz")
     p.add_argument("--candidates", default=None,
-                   help="comma-separated models, e.g. WN+RW,WN+GM+RW (default: every subset of "
-                        "{WN, QN, RW, DR, up to --max-gm GM})")
+                   help="comma-separated models, e.g. WN+RW,WN+GM+RW (default: every subset of the registered "
+                        "processes, {WN, QN, RW, DR, up to --max-gm GM})")
     p.add_argument("--max-gm", type=int, default=3, help="most GM terms in the default candidate set (default 3)")
     p.add_argument("--criterion", default="asymptotic", choices=["asymptotic", "bootstrap"],
                    help="how the WIC's optimism is estimated (default asymptotic)")

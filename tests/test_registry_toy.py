@@ -132,8 +132,7 @@ def test_gmwm_fit_json_with_asymptotic_intervals(series, capsys):
     from faces.cli import main
 
     _, f = series
-    assert main(["fit", str(f), "--column", "x", "--freq", str(FREQ), "--model", "MA", "--ci", "asymptotic",
-                 "--json"]) == 0
+    assert main(["fit", str(f), "--column", "x", "--freq", str(FREQ), "--model", "MA", "--ci", "asymptotic", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     (comp,) = d["components"]
     assert comp["kind"] == "MA" and comp["units"] == {"sqrt_q": "◇/√Hz"} and not comp["at_boundary"]
@@ -171,8 +170,9 @@ def test_study_table_row(series):
     from validation.report import summary_markdown
     from validation.study import FreqResult, StudyResult, study_from_dict, summarize
 
-    study = study_from_dict({"name": "toy", "freqs": [FREQ], "samples": N, "replications": 3,
-                             "terms": [{"kind": "MA", "sqrt_q": SQRT_Q}]})
+    study = study_from_dict(
+        {"name": "toy", "freqs": [FREQ], "samples": N, "replications": 3, "terms": [{"kind": "MA", "sqrt_q": SQRT_Q}]}
+    )
     assert [(label, name) for _, label, name, _ in study.parameters()] == [("MA", "sqrt_q")]
     model = study.noise_model(FREQ)
     fits = [fit(model.simulate(jax.random.key(k), N), "MA", FREQ) for k in range(3)]
@@ -202,10 +202,20 @@ def test_app_model_boxes_and_help(toy):
 def test_report_rows_of_the_toy(toy):
     from estimator import report
 
-    d = {"components": [{"kind": "MA", "estimated": {"sigma2": 4e-4}, "kf": {"sqrt_q": 2e-3},
-                         "units": dict(toy.kf_units), "at_boundary": False, "ci": {"sqrt_q": [1e-3, None]},
-                         "estimated_ci": {"sigma2": [1e-4, None]}}],
-         "inference": {"method": "asymptotic", "level": 0.95}}
+    d = {
+        "components": [
+            {
+                "kind": "MA",
+                "estimated": {"sigma2": 4e-4},
+                "kf": {"sqrt_q": 2e-3},
+                "units": dict(toy.kf_units),
+                "at_boundary": False,
+                "ci": {"sqrt_q": [1e-3, None]},
+                "estimated_ci": {"sigma2": [1e-4, None]},
+            }
+        ],
+        "inference": {"method": "asymptotic", "level": 0.95},
+    }
     head, rows = report.kf_table(d, "rad/s")
     assert rows == [["MA", "sqrt_q", "2.000000e-03", "[1.0000e-03, inf)", "rad/s/√Hz"]]
     assert head[-2] == "95% CI (asymptotic)"

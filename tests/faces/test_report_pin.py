@@ -51,18 +51,27 @@ def _produce(series_file, capsys) -> dict:
         "fit_gm_ci": json.loads(_run(capsys, base + ["--model", "WN+GM+RW", "--ci", "asymptotic", "--json"])),
         "fit_text": _run(capsys, base + ["--model", "WN+GM+RW", "--ci", "asymptotic", "--unit", "rad/s"]),
         "fit_plain_text": _run(capsys, base + ["--model", "WN+RW"]),
-        "select": json.loads(_run(capsys, ["select", f, "--column", "gyro", "--freq", "100", "--candidates",
-                                           CANDIDATES, "--json"])),
-        "select_text": _run(capsys, ["select", f, "--column", "gyro", "--freq", "100", "--candidates", CANDIDATES,
-                                     "--top", "2", "--unit", "rad/s"]),
+        "select": json.loads(
+            _run(capsys, ["select", f, "--column", "gyro", "--freq", "100", "--candidates", CANDIDATES, "--json"])
+        ),
+        "select_text": _run(
+            capsys,
+            ["select", f, "--column", "gyro", "--freq", "100", "--candidates", CANDIDATES, "--top", "2", "--unit", "rad/s"],
+        ),
     }
     for key in ("fit_plain", "fit_ci", "fit_gm_ci", "select"):
         out[key]["file"] = "<file>"
     app = {}
     for key in ("fit_plain", "fit_ci", "fit_gm_ci"):
         eh, er, kh, kr = results.tables(out[key], "rad/s")
-        app[key] = {"est_head": eh, "est_rows": er, "kf_head": kh, "kf_rows": kr,
-                    "gof": results.gof_text(out[key]), "csv": results.kf_csv(out[key], "rad/s")}
+        app[key] = {
+            "est_head": eh,
+            "est_rows": er,
+            "kf_head": kh,
+            "kf_rows": kr,
+            "gof": results.gof_text(out[key]),
+            "csv": results.kf_csv(out[key], "rad/s"),
+        }
     out["app"] = app
     return out
 

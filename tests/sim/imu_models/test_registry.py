@@ -9,8 +9,15 @@ from sim.imu_models import LOG, LOG_NEG_LOG, PROCESSES, NoiseProcess, register
 
 
 def test_the_interface_is_abstract():
-    assert {"theoretical_wv", "difference_spectrum", "simulate", "to_continuous", "to_unconstrained",
-            "from_unconstrained", "link_values"} <= NoiseProcess.__abstractmethods__
+    assert {
+        "theoretical_wv",
+        "difference_spectrum",
+        "simulate",
+        "to_continuous",
+        "to_unconstrained",
+        "from_unconstrained",
+        "link_values",
+    } <= NoiseProcess.__abstractmethods__
 
 
 def test_the_five_processes_are_registered_in_canonical_order():
