@@ -36,6 +36,8 @@ def add_parser(sub) -> None:
                    help="95%% confidence intervals of every parameter: delta method or parametric bootstrap")
     p.add_argument("--B", type=int, default=None, help="bootstrap replications with --ci bootstrap (default 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap simulations (default 0)")
+    p.add_argument("--method", default="gmwm", choices=["gmwm", "mle"],
+                   help="gmwm (default) or mle: Whittle maximum likelihood of the differences, started from GMWM")
     p.set_defaults(func=run)
 
 
@@ -114,6 +116,8 @@ def run(args: argparse.Namespace) -> int:
     if args.B is not None and args.ci != "bootstrap":
         raise ValueError(f"--B {args.B} needs --ci bootstrap")
     n_boot = 100 if args.B is None else args.B
+    if getattr(args, "method", "gmwm") == "mle" and (args.ci or args.robust or args.plot):
+        raise ValueError("--method mle takes none of --ci, --robust, --plot (they apply to the GMWM fit)")
     if args.ci == "bootstrap" and n_boot < 2:
         raise ValueError(f"--B must be an integer >= 2 (bootstrap replications), got {n_boot}")
     values = read_input(args)
@@ -132,6 +136,8 @@ def run(args: argparse.Namespace) -> int:
         weighting=args.weighting,
         levels=args.levels,
     )
+    if getattr(args, "method", "gmwm") == "mle":
+        return _run_mle(args, values, result)
     obj = result.to_dict() | {"file": str(args.file), "column": args.column}
     if args.ci == "asymptotic":
         from estimator.inference import asymptotic_intervals
@@ -155,4 +161,40 @@ def run(args: argparse.Namespace) -> int:
         from faces.plots import plot_fit
 
         plot_fit(result, args.plot, title=f"{args.file} [{args.column or 0}]: {obj['model']}")
+    return 0
+
+
+def _run_mle(args, values, start) -> int:
+    """``--method mle``: the Whittle ML fit from the GMWM fit ``start``; the JSON object has the GMWM
+    object's keys that apply (its ``components`` alike) and ``"method": "mle"``."""
+    import jax.numpy as jnp
+
+    from estimator.layout import layout_of
+    from estimator.mle import mle_core
+    from faces.io import dumps, write_atomic
+    from faces.report import table
+
+    result = mle_core(jnp.asarray(values, jnp.float64), start.u, layout_of(args.model), args.freq)
+    obj = result.to_dict() | {"file": str(args.file), "column": args.column}
+    text = dumps(obj)
+    if args.out:
+        write_atomic(args.out, text + "\n")
+    if args.json:
+        print(text)
+        return 0
+    rows = []
+    for c in obj["components"]:
+        note = " (at boundary: not supported by the data)" if c["at_boundary"] else ""
+        for name, value in c["kf"].items():
+            rows.append([c["kind"], name, f"{value:.6e}" + note, c["units"][name].replace("◇", args.unit)])
+            note = ""
+    print("\n".join([
+        f"Whittle ML fit of {obj['model']} at {obj['freq']:g} Hz, N = {obj['n']} (started from GMWM)",
+        "",
+        "Kalman-filter parameters",
+        table(["term", "parameter", "value", "unit"], rows),
+        "",
+        f"objective {obj['objective']:.6f} per sample; {'converged' if obj['converged'] else 'NOT converged'} "
+        f"in {obj['num_steps']} steps",
+    ]))
     return 0
