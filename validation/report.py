@@ -63,13 +63,21 @@ def replications_csv(res: StudyResult) -> str:
 def summary_csv(res: StudyResult) -> str:
     rows = [["freq", "n", "parameter", "truth", "bias", "bias_se", "rel_rmse", "rel_rmse_se", "median_rel_error",
              "boundary_share", "converged_share", "allowance", "passed", "identifiable", "reason", "coverage95",
-             "coverage95_se", "interval_share"]]
+             "coverage95_se", "interval_share", "crlb_rel_sd", "efficiency", "crlb_identifiable"]]
     for fr, sums in zip(res.freqs, res.summaries().values(), strict=True):
         for s in sums:
             rows.append([fr.freq, fr.n, f"{s.label}.{s.name}", s.truth, s.bias, s.bias_se, s.rmse, s.rmse_se, s.median,
                          s.boundary, s.converged, s.allowance, int(s.passed), int(s.identifiable),
-                         f'"{s.reason}"' if s.reason else "", s.coverage, s.coverage_se, s.interval_share])
+                         f'"{s.reason}"' if s.reason else "", s.coverage, s.coverage_se, s.interval_share,
+                         s.crlb_rel_sd, s.efficiency, int(s.crlb_identifiable)])
     return _csv(rows)
+
+
+def _recovered_line(res: StudyResult) -> str:
+    ok, crlb_out, total = res.recovered()
+    return (f"Recovered: {ok} of {total} parameters x frequencies; {crlb_out} not identifiable at their length by "
+            f"the CRLB (no estimator could recover them), {total - ok - crlb_out} that the CRLB allows but GMWM did "
+            "not recover.")
 
 
 def summary_markdown(res: StudyResult, figures: bool = True) -> str:
@@ -92,21 +100,32 @@ def summary_markdown(res: StudyResult, figures: bool = True) -> str:
         f"**Overall: {'PASS' if res.passed else 'FAIL'}** (every identifiable parameter unbiased at every "
         "frequency, and the frequencies agree).",
         "",
+        _recovered_line(res),
+        "",
+        "CRLB: the Cramér-Rao bound's relative SD (Whittle information of the differences, QN as Gaussian; "
+        "`estimator.crlb`); efficiency `CRLB^2 / MSE` (1: as good as any unbiased estimator). A parameter whose CRLB "
+        "relative SD exceeds 50% cannot be recovered by anyone at that length (\"not identifiable (CRLB)\"); one that "
+        "the CRLB allows but the study does not recover is \"GMWM falls short of the CRLB\".",
+        "",
         "Coverage: share of the 95% asymptotic (delta-method) intervals that hold the truth, among the replications "
         "that have one (a component at its boundary has none; that share is in summary.csv).",
         "",
         "| freq [Hz] | N | parameter | bias ± SE | rel. RMSE ± SE | median error | at boundary | converged | "
-        "95% coverage | check |",
-        "|---:|---:|---|---:|---:|---:|---:|---:|---:|---|",
+        "95% coverage | CRLB rel. SD | efficiency | check |",
+        "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for fr, sums in zip(res.freqs, res.summaries().values(), strict=True):
         for s in sums:
             check = ("pass" if s.passed else "**FAIL**") if s.identifiable else f"not identifiable ({s.reason})"
+            if not s.crlb_identifiable:
+                check += f"; not identifiable (CRLB rel. SD {s.crlb_rel_sd:.0%} > 50%)"
+            elif not s.identifiable:
+                check += "; GMWM falls short of the CRLB"
             cover = "n/a" if s.coverage != s.coverage else f"{s.coverage:.1%} ± {s.coverage_se:.1%}"
             lines.append(
                 f"| {fr.freq:g} | {fr.n:,} | {s.label}.{s.name} | {s.bias:+.3f} ± {s.bias_se:.3f} | "
                 f"{s.rmse:.3f} ± {s.rmse_se:.3f} | {s.median:+.3f} | {s.boundary:.0%} | {s.converged:.0%} | "
-                f"{cover} | {check} |"
+                f"{cover} | {s.crlb_rel_sd:.3f} | {s.efficiency:.2f} | {check} |"
             )
     lines += ["", "Agreement across frequencies (identifiable ones): largest pairwise z beyond the allowances.", "",
               "| parameter | agree | worst z |", "|---|---|---:|"]

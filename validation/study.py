@@ -299,10 +299,34 @@ class ParamSummary:
     coverage_se: float = math.nan
     interval_share: float = math.nan
     """Share of the replications that have an interval (a component at its boundary has none)."""
+    crlb_rel_sd: float = math.nan
+    """The Cramér-Rao bound's relative SD at this rate and length (:mod:`estimator.crlb`)."""
+    efficiency: float = math.nan
+    """``crlb_rel_sd^2 / MSE`` of the relative error: 1 for an efficient estimator."""
+    crlb_identifiable: bool = True
+    """False when the CRLB relative SD exceeds ``NOT_IDENTIFIABLE_REL_SD`` (50%): no estimator can
+    recover the parameter at this length."""
+
+
+def crlb_rel_sd(study: Study, freq: float, n: int) -> list[float]:
+    """The CRLB relative SD of every parameter of ``study.parameters()`` at ``freq`` and ``n`` samples."""
+    from estimator.crlb import crlb, kf_names
+
+    order = ["WN", "QN", "GM", "RW", "DR"]
+    terms = sorted(study.terms, key=lambda t: (order.index(t[0]), t[1].get("tau", 0.0)))
+    model = NoiseModel.from_continuous("+".join(k for k, _ in terms), [p for _, p in terms], freq)
+    bound = crlb(model, freq, n)
+    col = {key: j for j, key in enumerate(kf_names(bound.layout))}
+    rel = bound.kf_rel_sd.tolist()
+    return [rel[col[(i, name)]] for i, _, name, _ in study.parameters()]
 
 
 def summarize(study: Study, fr: FreqResult) -> list[ParamSummary]:
-    """The per-parameter figures of one frequency (formulas in the module docstring)."""
+    """The per-parameter figures of one frequency (formulas in the module docstring), with the CRLB's
+    relative SD, the efficiency ``CRLB / MSE`` and whether the CRLB allows recovery at all."""
+    from estimator.crlb import NOT_IDENTIFIABLE_REL_SD
+
+    bounds = crlb_rel_sd(study, fr.freq, fr.n)
     out = []
     conv = sum(fr.converged) / len(fr.converged)
     for p, (i, label, name, truth) in enumerate(study.parameters()):
@@ -338,7 +362,9 @@ def summarize(study: Study, fr: FreqResult) -> list[ParamSummary]:
                 pc = min(max(cov, 1 / m), 1 - 1 / m)  # a binomial SE that is not 0 at 0% or 100%
                 cov_se = math.sqrt(pc * (1 - pc) / m)
         out.append(ParamSummary(label, name, truth, bias, sd / math.sqrt(r), rmse, rmse_se, median, bnd, conv,
-                                allowance, abs(bias) <= allowance, not reasons, "; ".join(reasons), cov, cov_se, share))
+                                allowance, abs(bias) <= allowance, not reasons, "; ".join(reasons), cov, cov_se, share,
+                                bounds[p], bounds[p] ** 2 / mse if mse > 0 else math.nan,
+                                bounds[p] <= NOT_IDENTIFIABLE_REL_SD))
     return out
 
 
@@ -368,6 +394,12 @@ class StudyResult:
                     ok &= z <= 3
             out[f"{label}.{name}"] = (ok, worst)
         return out
+
+    def recovered(self) -> tuple[int, int, int]:
+        """``(recovered, not identifiable by the CRLB, total)`` over parameters x frequencies: recovered
+        means identifiable in the study (RMSE, boundary, convergence) and unbiased."""
+        rows = [s for ss in self.summaries().values() for s in ss]
+        return (sum(s.identifiable and s.passed for s in rows), sum(not s.crlb_identifiable for s in rows), len(rows))
 
     @property
     def passed(self) -> bool:
