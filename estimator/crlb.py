@@ -78,31 +78,32 @@ def _dr_index(layout: Layout) -> int | None:
     return layout.slices[layout.kinds.index("DR")][0] if "DR" in layout.kinds else None
 
 
-@partial(jax.jit, static_argnames=("layout", "n"))
-def whittle_information(layout: Layout, u: Float[Array, " p"], n: int) -> Float[Array, "p p"]:
+@partial(jax.jit, static_argnames=("layout",))
+def whittle_information(layout: Layout, u: Float[Array, " p"], n) -> Float[Array, "p p"]:
     """``F`` (p x p, in the unconstrained parameters ``u``) for N = ``n`` samples: the Whittle
     information of the differences for the stochastic terms, the drift block
-    ``1 / Var(log mu^2)`` from the module docstring, zero elsewhere (the two blocks are orthogonal)."""
+    ``1 / Var(log mu^2)`` from the module docstring, zero elsewhere (the two blocks are orthogonal).
+    ``n`` is traced (a loop over the chunks of the grid): one compilation serves every length."""
+    n = jnp.asarray(n, jnp.int64)
     m = n - 1
     half = m // 2
-    n_chunks = -(-half // CHUNK)
-    ls = jnp.arange(1, n_chunks * CHUNK + 1, dtype=jnp.float64).reshape(n_chunks, CHUNK)
-    # both halves of the grid: weight 2 for 0 < f < 1/2, 1 for the Nyquist ordinate (M even)
-    weight = jnp.where(ls > half, 0.0, jnp.where(2 * ls == m, 1.0, 2.0))
+    n_chunks = (half + CHUNK - 1) // CHUNK
     idx = jnp.asarray(_stochastic(layout), dtype=jnp.int32)
     u_s = u[idx]
+    p_s = idx.shape[0]
 
     def log_s(v, f):
         return jnp.log(_spectrum(layout, u.at[idx].set(v), f))
 
-    def chunk(acc, xs):
-        lc, wc = xs
-        f = jnp.where(wc > 0, lc / m, 0.25)
+    def chunk(i, acc):
+        ls = i * CHUNK + jnp.arange(1, CHUNK + 1, dtype=jnp.int64)
+        # both halves of the grid: weight 2 for 0 < f < 1/2, 1 for the Nyquist ordinate (M even)
+        wc = jnp.where(ls > half, 0.0, jnp.where(2 * ls == m, 1.0, 2.0))
+        f = jnp.where(wc > 0, ls.astype(jnp.float64) / m.astype(jnp.float64), 0.25)
         g = jax.jacfwd(log_s)(u_s, f)  # (CHUNK, p_s)
-        return acc + (g * wc[:, None]).T @ g, None
+        return acc + (g * wc[:, None]).T @ g
 
-    p_s = idx.shape[0]
-    f_s, _ = jax.lax.scan(chunk, jnp.zeros((p_s, p_s)), (ls, weight))
+    f_s = jax.lax.fori_loop(0, n_chunks, chunk, jnp.zeros((p_s, p_s)))
     # the f = 0 ordinate, where S(0) > 0 (a random walk): its log-derivative is finite there
     s0 = _spectrum(layout, u, jnp.zeros(1))[0]
     g0 = jax.jacfwd(log_s)(u_s, jnp.where(s0 > 0, jnp.zeros(1), jnp.full(1, 0.25)))
@@ -126,7 +127,8 @@ def drift_variance(layout: Layout, u, n: int) -> Array:
         elif c.kind == "GM":
             one_m_phi = -jnp.expm1(-c.beta_dt)
             sy0 = sy0 + c.sigma2 / jnp.square(one_m_phi)
-    return s0 / (n - 1.0) + 12.0 * sy0 / float(n) ** 3
+    n = jnp.asarray(n, jnp.float64)
+    return s0 / (n - 1.0) + 12.0 * sy0 / n**3
 
 
 def _kf_vector(layout: Layout, u, freq) -> Array:
@@ -158,7 +160,7 @@ class CRLB(eqx.Module):
     kf_sd: Float[Array, " k"]
     kf_rel_sd: Float[Array, " k"]
     freq: Float[Array, ""]
-    n: int = eqx.field(static=True)
+    n: Array
     layout: Layout = eqx.field(static=True)
 
     @property
@@ -179,15 +181,15 @@ class CRLB(eqx.Module):
         return self.kf_rel_sd <= NOT_IDENTIFIABLE_REL_SD
 
 
-@partial(jax.jit, static_argnames=("layout", "n"))
-def crlb_u(layout: Layout, u: Float[Array, " p"], freq, n: int) -> CRLB:
-    """The bound at the unconstrained parameters ``u`` (jit, vmappable over ``u`` and ``freq``)."""
+@partial(jax.jit, static_argnames=("layout",))
+def crlb_u(layout: Layout, u: Float[Array, " p"], freq, n) -> CRLB:
+    """The bound at the unconstrained parameters ``u`` (jit, vmappable over ``u``, ``freq`` and ``n``)."""
     info = whittle_information(layout, u, n)
     cov_u = jnp.linalg.pinv(info, hermitian=True, rtol=1e-13)
     jac = jax.jacfwd(_kf_vector, argnums=1)(layout, u, freq)
     kf = _kf_vector(layout, u, freq)
     sd = jnp.sqrt(jnp.maximum(jnp.diagonal(jac @ cov_u @ jac.T), 0.0))
-    return CRLB(info, cov_u, kf, sd, sd / kf, jnp.asarray(freq, jnp.float64), n, layout)
+    return CRLB(info, cov_u, kf, sd, sd / kf, jnp.asarray(freq, jnp.float64), jnp.asarray(n), layout)
 
 
 def _unconstrained(model: NoiseModel) -> Array:
@@ -210,14 +212,14 @@ def crlb(
             raise ValueError("a model string needs its KF table (kf=[{...}, ...])")
         model = NoiseModel.from_continuous(model, kf, freq)
     layout = layout_of(model.kinds)
-    return crlb_u(layout, _unconstrained(model), jnp.asarray(freq, jnp.float64), n)
+    return crlb_u(layout, _unconstrained(model), jnp.asarray(freq, jnp.float64), jnp.asarray(n, jnp.int64))
 
 
 # ---------------------------------------------------------------------------------------------
 # the exact reference (dense covariance, small N)
 
 
-def _autocov(comp, lags: Array) -> Array:
+def difference_autocov(comp, lags: Array) -> Array:
     """Closed-form autocovariance of the differences of one process at integer ``lags`` >= 0."""
     h = lags
     if comp.kind == "WN":  # d = w_k - w_{k-1}
@@ -226,10 +228,12 @@ def _autocov(comp, lags: Array) -> Array:
         return comp.gamma2 * jnp.where(h == 0, 1.0, 0.0)
     if comp.kind == "QN":  # second difference of white noise of variance q2
         return comp.q2 * jnp.where(h == 0, 6.0, jnp.where(h == 1, -4.0, jnp.where(h == 2, 1.0, 0.0)))
-    if comp.kind == "GM":  # 2 g(h) - g(h - 1) - g(h + 1), g(h) = s phi^|h|
-        s = comp.sigma2 / (1.0 - comp.phi**2)
-        g = lambda k: s * comp.phi ** jnp.abs(k)  # noqa: E731
-        return 2.0 * g(h) - g(h - 1.0) - g(h + 1.0)
+    if comp.kind == "GM":
+        # 2 g(h) - g(h - 1) - g(h + 1) with g(h) = sigma2 phi^|h| / (1 - phi^2), without cancellation:
+        # 2 sigma2 / (1 + phi) at h = 0, -sigma2 (1 - phi) phi^(h - 1) / (1 + phi) for h >= 1
+        one_m_phi = -jnp.expm1(-comp.beta_dt)
+        tail = -comp.sigma2 * one_m_phi / (1.0 + comp.phi) * jnp.exp(-comp.beta_dt * jnp.maximum(h - 1.0, 0.0))
+        return jnp.where(h == 0, 2.0 * comp.sigma2 / (1.0 + comp.phi), tail)
     return jnp.zeros_like(h, dtype=jnp.float64)  # DR: deterministic
 
 
@@ -242,7 +246,7 @@ def exact_fisher(model: NoiseModel, n: int) -> Float[Array, "p p"]:
     lag = jnp.abs(jnp.arange(m)[:, None] - jnp.arange(m)[None, :]).astype(jnp.float64)
 
     def cov(u):
-        return sum(_autocov(c, lag) for c in layout.components(u))
+        return sum(difference_autocov(c, lag) for c in layout.components(u))
 
     def mean(u):
         dr = [c for c in layout.components(u) if c.kind == "DR"]
@@ -255,3 +259,42 @@ def exact_fisher(model: NoiseModel, n: int) -> Float[Array, "p p"]:
     a = jax.vmap(lambda d: jax.scipy.linalg.cho_solve(chol, d), in_axes=2, out_axes=0)(ds)  # S^-1 dS_i
     info = 0.5 * jnp.einsum("iab,jba->ij", a, a)
     return info + dm.T @ jax.scipy.linalg.cho_solve(chol, dm)
+
+
+def length_for_precision(
+    model: NoiseModel, freq: float, target: float, *, min_log2: int = 8, max_log2: int = 24
+) -> tuple[list[int], list[bool], list[int], list[list[float]]]:
+    """The recording length N at which each KF parameter's CRLB relative SD reaches ``target``.
+
+    The bound is evaluated at ``N = 2^k``, ``k = min_log2..max_log2``, and N is interpolated log-log
+    between the two grid lengths that bracket ``target``. Beyond the grid it is extrapolated as
+    ``N_max (r(N_max) / target)^2`` (the relative SD of a parameter whose information grows like N);
+    below it, ``2^min_log2`` is returned.
+
+    Returns ``(n, extrapolated, grid, rel_sd)``: per KF parameter (order of :func:`kf_names`) the
+    length and whether it was extrapolated, the grid lengths, and ``rel_sd[k][i]`` on the grid.
+    """
+    import math
+
+    if not (0.0 < target < math.inf):
+        raise ValueError(f"target relative precision must be > 0 (e.g. 0.1 for 10%), got {target!r}")
+    layout = layout_of(model.kinds)
+    u = _unconstrained(model)
+    grid = [2**k for k in range(min_log2, max_log2 + 1)]
+    rel = [crlb_u(layout, u, jnp.asarray(freq, jnp.float64), jnp.asarray(n, jnp.int64)).kf_rel_sd.tolist() for n in grid]
+    out, extra = [], []
+    for i in range(len(rel[0])):
+        r = [row[i] for row in rel]
+        k = next((k for k, v in enumerate(r) if v <= target), None)
+        if k is None:
+            out.append(math.ceil(grid[-1] * (r[-1] / target) ** 2) if math.isfinite(r[-1]) else 0)
+            extra.append(True)
+        elif k == 0:
+            out.append(grid[0])
+            extra.append(False)
+        else:
+            a, b = math.log(r[k - 1]), math.log(r[k])
+            t = (math.log(target) - a) / (b - a) if b != a else 1.0
+            out.append(math.ceil(math.exp(math.log(grid[k - 1]) + t * (math.log(grid[k]) - math.log(grid[k - 1])))))
+            extra.append(False)
+    return out, extra, grid, rel

@@ -3,7 +3,20 @@
 With ``d_k = x_k - x_{k-1}`` (M = N - 1 samples), its periodogram ``I_l = |sum_k d_k e^{-2 pi i l k / M}|^2 / M``
 (one FFT per recording) and ``S(f; u)`` the model's ``difference_spectrum``, the estimator minimises
 
-    L(u) = 1/M sum_{l in G} w_l [log S(f_l; u) + I_l / S(f_l; u)],   f_l = l / M,
+    L(u) = 1/M sum_{l in G} w_l [log S_M(f_l; u) + I_l / S_M(f_l; u)],   f_l = l / M,
+
+with ``S_M = E[I_l]`` the *expected periodogram* of M differences (the debiased Whittle likelihood of
+Sykulski et al., Biometrika 2019), computed by one FFT of ``(1 - h/M) gamma(h)`` from the closed-form
+autocovariances of the differences (:func:`estimator.crlb.difference_autocov`); it removes the
+leakage bias of the plain spectrum at short lengths.
+
+Known limit (not fixed): the DFT of the differences of a stationary part y carries the edge term
+``z_l (y_M - y_0)``, one random variable common to every ordinate, of power ``2 var(y) / M``. Where a
+random walk's ``gamma2`` is not large against it (a small RW under a large WN, ``gamma2 M / (2 sigma2)``
+of order 10), its errors do not average out over the low ordinates and the Whittle ML estimate of the
+RW is less efficient than the CRLB (seen: rel. SD 7.5% against a bound of 5.0% for WN+RW at 100 Hz,
+``gamma2 / sigma2 = 9e-4``, N = 26,871). The exact Gaussian likelihood (a Kalman filter) has no such
+term; it is the remedy, not built here.
 
 over the same unconstrained parameters as the GMWM fit (log variances, ``log(beta dt)``;
 :mod:`estimator.layout`), started from the GMWM fit, by BFGS (optimistix) with exact gradients.
@@ -36,7 +49,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
 from sim.imu_models import NoiseModel, check_freq
 
-from .crlb import whittle_information
+from .crlb import difference_autocov, whittle_information
 from .gmwm import fit, fit_many
 from .layout import Layout, layout_of
 
@@ -65,12 +78,20 @@ def _stochastic_spectrum(layout: Layout, u, f):
     return sum(c.difference_spectrum(f) for c in layout.components(u) if c.kind != "DR")
 
 
+def expected_periodogram(layout: Layout, u, m: int) -> Array:
+    """``E[I_l] = gamma(0) + 2 sum_{0<h<M} (1 - h/M) gamma(h) cos(2 pi l h / M)`` for ``l = 0..M/2``,
+    from the closed-form autocovariances of the differences (one FFT)."""
+    h = jnp.arange(m, dtype=jnp.float64)
+    gam = sum(difference_autocov(c, h) for c in layout.components(u) if c.kind != "DR")
+    c = (1.0 - h / m) * gam
+    return 2.0 * jnp.real(jnp.fft.rfft(c)) - c[0]
+
+
 def whittle_objective(layout: Layout, u, pgram, m: int, lower):
-    """``L(u)`` of the module docstring (per difference sample)."""
+    """``L(u)`` of the module docstring (per difference sample), with the expected periodogram."""
     u = jnp.maximum(layout.clamp(u), lower)
-    f = jnp.arange(pgram.shape[0]) / m
     w = _weights(layout, m)
-    s = _stochastic_spectrum(layout, u, jnp.where(w > 0, f, 0.25))
+    s = expected_periodogram(layout, u, m)
     s = jnp.where(w > 0, s, 1.0)
     return jnp.sum(w * (jnp.log(s) + pgram / s)) / m
 

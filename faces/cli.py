@@ -38,6 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_app_parser(sub)
     from faces import bench_cmd
     bench_cmd.add_parser(sub)
+    from faces import plan_cmd
+    plan_cmd.add_parser(sub)
     return parser
 
 

@@ -15,8 +15,23 @@ def test_fit_method_mle_json_and_errors(tmp_path, capsys):
     f = tmp_path / "gyro.csv"
     f.write_text("gyro\n" + "\n".join(f"{float(v):.10e}" for v in x) + "\n")
     out_file = tmp_path / "mle.json"
-    code = main(["fit", str(f), "--column", "gyro", "--freq", "100", "--model", "WN+RW", "--method", "mle",
-                 "--json", "--out", str(out_file)])
+    code = main(
+        [
+            "fit",
+            str(f),
+            "--column",
+            "gyro",
+            "--freq",
+            "100",
+            "--model",
+            "WN+RW",
+            "--method",
+            "mle",
+            "--json",
+            "--out",
+            str(out_file),
+        ]
+    )
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out == json.loads(out_file.read_text())

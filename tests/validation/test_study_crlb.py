@@ -32,8 +32,7 @@ def test_not_identifiable_by_the_crlb():
     """A random walk far under the white noise at N = 1024 has CRLB rel. SD > 50%: reported as not
     identifiable by the CRLB, counted apart from GMWM's shortfalls."""
     st = study_from_dict({**WN, "terms": [{"kind": "WN", "sqrt_q": 1e-2}, {"kind": "RW", "sqrt_q": 1e-6}]})
-    fr = FreqResult(100.0, 1024, [[1e-2] * 4, [0.0, 0.0, 3e-6, 0.0]], [True] * 4, [[False, True]] * 4,
-                    [1.0] * 4, 0.1)
+    fr = FreqResult(100.0, 1024, [[1e-2] * 4, [0.0, 0.0, 3e-6, 0.0]], [True] * 4, [[False, True]] * 4, [1.0] * 4, 0.1)
     wn, rw = summarize(st, fr)
     assert wn.crlb_identifiable and not rw.crlb_identifiable and rw.crlb_rel_sd > 0.5
     res = StudyResult(st, [fr])
