@@ -397,9 +397,11 @@ class StudyResult:
 
     def recovered(self) -> tuple[int, int, int]:
         """``(recovered, not identifiable by the CRLB, total)`` over parameters x frequencies: recovered
-        means identifiable in the study (RMSE, boundary, convergence) and unbiased."""
+        means allowed by the CRLB, identifiable in the study (RMSE, boundary, convergence) and unbiased;
+        the two counts are disjoint."""
         rows = [s for ss in self.summaries().values() for s in ss]
-        return (sum(s.identifiable and s.passed for s in rows), sum(not s.crlb_identifiable for s in rows), len(rows))
+        ok = sum(s.crlb_identifiable and s.identifiable and s.passed for s in rows)
+        return ok, sum(not s.crlb_identifiable for s in rows), len(rows)
 
     @property
     def passed(self) -> bool:
