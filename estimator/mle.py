@@ -10,7 +10,11 @@ Sykulski et al., Biometrika 2019), computed by one FFT of ``(1 - h/M) gamma(h)``
 autocovariances of the differences (:func:`estimator.crlb.difference_autocov`); it removes the
 leakage bias of the plain spectrum at short lengths.
 
-Known limit (not fixed): the DFT of the differences of a stationary part y carries the edge term
+Models without a random walk are fitted on x itself (less its least-squares line with DR), with the
+expected periodogram from the autocovariances of x: the differences' DFT carries the edge term below,
+which there dominates the lowest ordinates (seen: WN sqrt_q of WN+DR with 1.45x the CRLB's variance on
+the differences, at N = 4096). Known limit with a random walk (not fixed): the DFT of the differences
+of a stationary part y carries the edge term
 ``z_l (y_M - y_0)``, one random variable common to every ordinate, of power ``2 var(y) / M``. Where a
 random walk's ``gamma2`` is not large against it (a small RW under a large WN, ``gamma2 M / (2 sigma2)``
 of order 10), its errors do not average out over the low ordinates and the Whittle ML estimate of the
@@ -60,11 +64,40 @@ AMPLITUDE_FLOOR = 1e-12
 difference variance (the likelihood is flat there; the component is then at its boundary)."""
 
 
+def levels_mode(layout: Layout) -> bool:
+    """True for a model without a random walk: x itself is stationary (after its trend), and the
+    likelihood is that of x, whose DFT has no edge term (see the module docstring)."""
+    return "RW" not in layout.kinds
+
+
+def analysed_series(layout: Layout, x: Float[Array, " N"]) -> Float[Array, " M"]:
+    """The differences (a model with RW), or x less its least-squares line (DR) or as it is (the
+    ordinate l = 0, which holds the mean, is not used)."""
+    if not levels_mode(layout):
+        return jnp.diff(x)
+    if "DR" in layout.kinds:
+        n = x.shape[0]
+        k = jnp.arange(n, dtype=x.dtype) - 0.5 * (n - 1)
+        slope = jnp.sum(k * (x - jnp.mean(x))) / jnp.sum(k * k)
+        return x - slope * k
+    return x
+
+
 def periodogram(x: Float[Array, " N"]) -> Float[Array, " H"]:
-    """``I_l`` for ``l = 0..floor(M/2)`` of the differences (◇^2 per cycle/sample)."""
-    d = jnp.diff(x)
-    m = d.shape[0]
-    return jnp.square(jnp.abs(jnp.fft.rfft(d))) / m
+    """``I_l = |sum_k x_k e^{-2 pi i l k / M}|^2 / M`` for ``l = 0..floor(M/2)`` (◇^2 per cycle/sample)."""
+    return jnp.square(jnp.abs(jnp.fft.rfft(x))) / x.shape[0]
+
+
+def level_autocov(comp, h: Array) -> Array:
+    """Autocovariance of x itself at lags ``h >= 0`` (stationary processes only): WN ``sigma2 delta_h``,
+    QN ``q2 (2 delta_h - delta_{h-1})``, GM ``sigma2 phi^h / (1 - phi^2)``."""
+    if comp.kind == "WN":
+        return jnp.where(h == 0, comp.sigma2, 0.0)
+    if comp.kind == "QN":
+        return comp.q2 * jnp.where(h == 0, 2.0, jnp.where(h == 1, -1.0, 0.0))
+    if comp.kind == "GM":
+        return comp.stationary_variance * jnp.exp(-comp.beta_dt * h)
+    return jnp.zeros_like(h)
 
 
 def _weights(layout: Layout, m: int) -> Array:
@@ -82,7 +115,8 @@ def expected_periodogram(layout: Layout, u, m: int) -> Array:
     """``E[I_l] = gamma(0) + 2 sum_{0<h<M} (1 - h/M) gamma(h) cos(2 pi l h / M)`` for ``l = 0..M/2``,
     from the closed-form autocovariances of the differences (one FFT)."""
     h = jnp.arange(m, dtype=jnp.float64)
-    gam = sum(difference_autocov(c, h) for c in layout.components(u) if c.kind != "DR")
+    acov = level_autocov if levels_mode(layout) else difference_autocov
+    gam = sum(acov(c, h) for c in layout.components(u) if c.kind != "DR")
     c = (1.0 - h / m) * gam
     return 2.0 * jnp.real(jnp.fft.rfft(c)) - c[0]
 
@@ -175,8 +209,9 @@ class MLEFit(eqx.Module):
 def mle_core(x, u0, layout: Layout, freq, max_steps: int = 256, rtol: float = 1e-8) -> MLEFit:
     """The Whittle ML fit of one series from the start ``u0`` (jit; vmap over ``x`` and ``u0``)."""
     n = x.shape[0]
-    m = n - 1
-    pgram = periodogram(x)
+    series = analysed_series(layout, x)
+    m = series.shape[0]
+    pgram = periodogram(series)
     var_d = jnp.mean(jnp.square(jnp.diff(x)))
     amp = jnp.asarray(layout.amplitude)
     stoch = jnp.asarray([k != "DR" for k in layout.kinds])

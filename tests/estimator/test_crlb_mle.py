@@ -101,6 +101,14 @@ def test_mle_variance_attains_crlb_fast():
     assert bool(jnp.all(jnp.abs(ratio - 1.0) < 3.5 * math.sqrt(2.0 / reps))), ratio
 
 
+def test_mle_variance_attains_crlb_without_random_walk():
+    """WN+DR at N = 2^12, R = 200: fitted on x less its line (on the differences the edge term cost the
+    WN 1.45x the bound's variance); the drift by the least-squares slope. Tolerance 3.5 SE, SE = 10%."""
+    reps = 200
+    ratio = _mc_ratio("WN+DR", CASES["WN+DR"], 2**12, reps)
+    assert bool(jnp.all(jnp.abs(ratio - 1.0) < 3.5 * math.sqrt(2.0 / reps))), ratio
+
+
 @pytest.mark.slow
 def test_mle_variance_attains_crlb_2_16():
     """WN+GM+RW at N = 2^16, R = 800 (SE of the variance ratio sqrt(2/R) = 5%): within 10% (seen with the
@@ -123,7 +131,7 @@ def test_fit_mle_from_gmwm_start():
     assert float(f.objective) <= float(f.start_objective)
     from estimator.mle import periodogram, whittle_objective
 
-    truth = whittle_objective(layout_of("WN+RW"), _u(model), periodogram(x), n - 1, jnp.full(2, -jnp.inf))
+    truth = whittle_objective(layout_of("WN+RW"), _u(model), periodogram(jnp.diff(x)), n - 1, jnp.full(2, -jnp.inf))
     assert float(f.objective) <= float(truth) + 1e-12
     assert [set(d) for d in f.kf()] == [{"sqrt_q"}, {"sqrt_q"}]
     d = f.to_dict()
