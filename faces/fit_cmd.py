@@ -104,7 +104,7 @@ def summary(result, unit: str, d: dict | None = None) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from faces.io import dumps, read_input, write_atomic
+    from faces.io import dumps, read_input_array, write_atomic
 
     if not args.freq > 0 or args.freq == float("inf"):
         raise ValueError(f"--freq must be a finite frequency > 0 Hz, got {args.freq!r}")
@@ -116,15 +116,15 @@ def run(args: argparse.Namespace) -> int:
     n_boot = 100 if args.B is None else args.B
     if args.ci == "bootstrap" and n_boot < 2:
         raise ValueError(f"--B must be an integer >= 2 (bootstrap replications), got {n_boot}")
-    values = read_input(args)
+    values = read_input_array(args)
 
     enable_compile_cache()
     import jax.numpy as jnp
 
-    from estimator.gmwm import fit
+    from faces.programs import fit
 
     result = fit(
-        jnp.asarray(values),
+        values,
         args.model,
         args.freq,
         robust=args.robust,

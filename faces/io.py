@@ -133,3 +133,67 @@ def save_figure_atomic(fig, path: str | Path) -> None:
 
 def dumps(obj) -> str:
     return json.dumps(obj, indent=1, allow_nan=False)
+
+
+def read_input_array(args):
+    """:func:`read_input` as a float64 numpy array (what the faces hand to JAX: one copy, no list)."""
+    return read_column_array(args.file, args.column, sep=SEPARATORS[args.sep], header=not args.no_header)
+
+
+def read_column_array(path: str | Path, column: str | int | None = None, *, sep: str | None = ",",
+                      header: bool = True):
+    """:func:`read_column` as a float64 numpy array, parsed by numpy's C reader (``np.loadtxt``).
+
+    Same values and same errors as :func:`read_column`: the header (or, without one, the first data
+    row's width) is read by the same code, the rest in one ``np.loadtxt`` pass over the chosen
+    column; if that pass fails in any way (a cell that is not a number, a short row, a quoted
+    field the C reader does not take) or yields a non-finite value, the file is read again by
+    :func:`read_column`, which raises the message naming the row and column (or returns values
+    that the C reader could not parse, e.g. Python's ``1_000``). Why: the csv module and
+    ``float()`` per cell cost about 1 s per 1e6 rows, ``np.loadtxt`` about 0.15 s.
+    """
+    import numpy as np
+
+    path = Path(path)
+    if path.suffix == ".npz":
+        return np.asarray(_read_npz_column(path, column), dtype=np.float64)
+    try:
+        values = _loadtxt_column(path, column, sep, header)
+    except _SlowPath:
+        values = None
+    if values is None or values.size == 0 or not np.isfinite(values).all():
+        values = np.asarray(read_column(path, column, sep=sep, header=header), dtype=np.float64)
+    return values
+
+
+class _SlowPath(Exception):
+    """The C reader declined; :func:`read_column` decides (and names the bad cell)."""
+
+
+def _loadtxt_column(path: Path, column, sep, header):
+    import numpy as np
+
+    kw = {"delimiter": sep, "comments": None, "dtype": np.float64, "ndmin": 1}
+    if sep is not None:
+        kw["quotechar"] = '"'
+    with _open_text(path) as fh:
+        first = None
+        while line := fh.readline():
+            row = line.split() if sep is None else next(csv.reader([line], delimiter=sep), [])
+            if not row or all(not c.strip() for c in row):
+                continue
+            if header:
+                idx = _column_index(column, [c.strip() for c in row], path)
+            else:
+                idx = _column_index(column, None, path, ncols=len(row))
+                first = line
+            break
+        else:
+            return None
+        try:
+            out = np.loadtxt(fh, usecols=idx, **kw)
+            if first is not None:
+                out = np.concatenate([np.loadtxt([first], usecols=idx, **kw), out])
+        except (ValueError, IndexError, TypeError):
+            raise _SlowPath from None
+    return out
