@@ -9,6 +9,7 @@ import json
 import math
 import os
 import tempfile
+import warnings
 from pathlib import Path
 
 from sim.files import write_atomic  # noqa: F401  (re-exported for the faces)
@@ -191,7 +192,9 @@ def _loadtxt_column(path: Path, column, sep, header):
         else:
             return None
         try:
-            out = np.loadtxt(fh, usecols=idx, **kw)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # "input contained no data": read_column says so
+                out = np.loadtxt(fh, usecols=idx, **kw)
             if first is not None:
                 out = np.concatenate([np.loadtxt([first], usecols=idx, **kw), out])
         except (ValueError, IndexError, TypeError):
