@@ -11,12 +11,15 @@ from faces.io import add_input_arguments
 
 def enable_compile_cache() -> None:
     """JAX's persistent compilation cache, so that a second ``gmwm`` call does not compile again
-    (``$GMWM_CACHE_DIR``, default ``~/.cache/gmwm/jax``)."""
+    (``$GMWM_CACHE_DIR``, default ``~/.cache/gmwm/jax``). Every program is kept, however quick its
+    compile (minimum compile time 0 s): a one-shot process runs a dozen small eager programs (the
+    KF table of ``to_dict``, the checks), each compiled in 10-20 ms and loaded in a few; with
+    JAX's default threshold they cost ``gmwm fit`` about 0.2-1 s of every run."""
     import jax
 
     path = os.environ.get("GMWM_CACHE_DIR") or str(Path.home() / ".cache" / "gmwm" / "jax")
     jax.config.update("jax_compilation_cache_dir", path)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 
 
 def add_parser(sub) -> None:

@@ -101,6 +101,7 @@ if mode == "before":
     r = estimator.gmwm.fit(x, "WN+RW", 100.0)
     jax.block_until_ready(r)
     run = time.perf_counter() - t0
+    stages["program: load from the store (or trace)"] = 0.0
     stages["trace + compile or cache load"] = first - run
     stages["fit (execution)"] = run
     how = "traced; JAX cache"
@@ -116,11 +117,18 @@ else:
     lap("conversion to a JAX array")
     opts = dict(robust=False, eff=0.6, weighting="diag", levels=None)
     program = lambda s, g: estimator.gmwm.fit(s, "WN+RW", g, **opts)
-    compiled, how = programs.load_or_compile(program, "estimator.gmwm.fit", ("WN+RW", tuple(sorted(opts.items()))), x, f)
-    lap("trace + compile or cache load")
+    compiled, how = programs.load_or_export(program, "estimator.gmwm.fit", ("WN+RW", tuple(sorted(opts.items()))), x, f)
+    lap("program: load from the store (or trace)")
     r = compiled(x, f)
     jax.block_until_ready(r)
-    lap("fit (execution)")
+    first = time.perf_counter() - t
+    t0 = time.perf_counter()
+    r = compiled(x, f)
+    jax.block_until_ready(r)
+    run = time.perf_counter() - t0
+    stages["trace + compile or cache load"] = first - run
+    stages["fit (execution)"] = run
+    t = time.perf_counter()
 from faces.io import dumps
 text = dumps(r.to_dict() | {"file": file, "column": "gyro_x"})
 lap("output (to_dict, JSON)")
