@@ -29,8 +29,6 @@ from functools import partial
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import lineax as lx
-import optimistix as optx
 from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
 from sim.imu_models import NoiseModel, check_freq
@@ -62,6 +60,8 @@ def whitening(cov: Float[Array, "J J"], weighting: str) -> Float[Array, "J J"]:
     """``W`` with ``W^T W = Omega``: ``diag(V)^-1/2`` or ``L^-1`` for ``V = L L^T``."""
     if weighting == "diag":
         return jnp.diag(1.0 / jnp.sqrt(jnp.diagonal(cov)))
+    import lineax as lx  # imported when traced: a one-shot gmwm process that loads its program never needs it
+
     chol = jnp.linalg.cholesky(cov)
     op = lx.MatrixLinearOperator(chol, lx.lower_triangular_tag)
     solve = lambda e: lx.linear_solve(op, e, lx.Triangular(), throw=False).value  # noqa: E731
@@ -126,6 +126,8 @@ def _fit_core(
     masks, lv_idx, lv_sub = _level_tables(k)
     owner = jnp.asarray([c for c, (a, b) in enumerate(layout.slices) for _ in range(a, b)])
     grid_u, _, template = grid_starts(layout, nu_hat, whiten, tau, n_starts)
+    import optimistix as optx  # imported when traced: a one-shot gmwm process that loads its program never needs it
+
     solver = optx.LevenbergMarquardt(rtol=rtol, atol=rtol)
     # Amplitudes may not fall below 1e-6 of the start's floor (a share of ~1e-16 of the WV): a
     # component the data do not support then stops there, with a zero gradient, instead of

@@ -22,7 +22,6 @@ import math
 
 import jax
 import jax.numpy as jnp
-import lineax as lx
 from jaxtyping import Array, Bool, Float
 
 from sim.imu_models import ar1_haar_wv
@@ -81,6 +80,8 @@ def _support_ls(a: Float[Array, "J K"], b: Float[Array, " J"], s: Bool[Array, " 
     sf = s.astype(a.dtype)
     gram = (a.T @ a) * (sf[:, None] * sf[None, :]) + jnp.diag(1.0 - sf)
     rhs = (a.T @ b) * sf
+    import lineax as lx  # imported when traced (see estimator.gmwm.whitening)
+
     op = lx.MatrixLinearOperator(gram, lx.positive_semidefinite_tag)
     z = lx.linear_solve(op, rhs, lx.Cholesky(), throw=False).value * sf
     feasible = jnp.all(jnp.where(s, z > 0.0, True)) & jnp.all(jnp.isfinite(z))

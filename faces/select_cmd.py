@@ -74,7 +74,7 @@ def report(sel, unit: str, top: int) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from faces.fit_cmd import enable_compile_cache
-    from faces.io import dumps, read_input, write_atomic
+    from faces.io import dumps, read_input_array, write_atomic
 
     if not args.freq > 0 or args.freq == float("inf"):
         raise ValueError(f"--freq must be a finite frequency > 0 Hz, got {args.freq!r}")
@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         from estimator.selection import parse_candidates
 
         cands = ["+".join(k) for k in parse_candidates(args.candidates)]  # bad terms fail before the file is read
-    values = read_input(args)
+    values = read_input_array(args)  # float64 numpy: one copy into JAX, no Python list
 
     enable_compile_cache()
     import jax.numpy as jnp

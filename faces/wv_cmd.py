@@ -20,11 +20,11 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from faces.io import dumps, read_input
+    from faces.io import dumps, read_input_array
 
     if args.freq is not None and not args.freq > 0:
         raise ValueError(f"--freq must be > 0 Hz, got {args.freq!r}")
-    values = read_input(args)
+    values = read_input_array(args)  # float64 numpy: one copy into JAX, no Python list
 
     import jax.numpy as jnp
 

@@ -136,10 +136,10 @@ print(json.dumps({"t_first": t_first, "stages": stages, "how": how}))
 """
 
 
-def stage_run(mode: str, file: Path, cache: Path) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(ROOT), GMWM_CACHE_DIR=str(cache))
+def stage_run(mode: str, file: Path, cache: Path, tree: Path = ROOT) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree), GMWM_CACHE_DIR=str(cache))
     t_spawn = time.time()
-    proc = subprocess.run([sys.executable, "-c", STAGE_SCRIPT, mode, str(file)], cwd=ROOT, env=env,
+    proc = subprocess.run([sys.executable, "-c", STAGE_SCRIPT, mode, str(file)], cwd=tree, env=env,
                           capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"stage script ({mode}) failed: {proc.stderr[-2000:]}")
@@ -148,10 +148,11 @@ def stage_run(mode: str, file: Path, cache: Path) -> dict:
     return res
 
 
-def before_tree(spec: str, tmp: Path) -> Path:
+def before_tree(spec: str, tmp: Path, name: str = "before") -> Path:
+    """The folder ``spec``, or the git ref ``spec`` extracted into ``tmp / name``."""
     if Path(spec).is_dir():
         return Path(spec).resolve()
-    dest = tmp / "before"
+    dest = tmp / name
     dest.mkdir()
     archive = subprocess.run(["git", "-C", str(ROOT), "archive", spec], check=True, capture_output=True).stdout
     subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
@@ -164,6 +165,7 @@ def main(argv=None) -> str:
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--cold-repeat", type=int, default=1)
     p.add_argument("--before", default=BEFORE_REF, help="git ref or folder of the tree before (default %(default)s)")
+    p.add_argument("--after", default=str(ROOT), help="git ref or folder of the tree after (default: this tree)")
     p.add_argument("--r-cpu", type=float, default=R_CPU)
     p.add_argument("--r-wall", type=float, default=R_WALL)
     p.add_argument("--out", default=None)
@@ -176,7 +178,7 @@ def main(argv=None) -> str:
         write_recording(file, args.n)
         size_mb = file.stat().st_size / 1e6
         old = before_tree(args.before, tmp)
-        trees = {"before": old, "after": ROOT}
+        trees = {"before": old, "after": before_tree(args.after, tmp, "after")}
         warm = {k: tmp / f"cache-{k}" for k in trees}
         outputs = {}
         for k, tree in trees.items():  # warm-up: fills the caches
@@ -191,8 +193,10 @@ def main(argv=None) -> str:
         for i in range(args.cold_repeat):
             for k, tree in trees.items():
                 cold[k].append(_run(tree, file, tmp / f"cold-{k}-{i}")[:2])
-        stages = {k: stage_run(k, file, warm[k]) for k in trees}
+        # both stage scripts run in the after tree (the before path's functions are still there)
+        stages = {k: stage_run(k, file, warm[k], trees["after"]) for k in trees}
 
+    after_name = args.after if args.after != str(ROOT) else "this tree"
     med = lambda xs, i: statistics.median(x[i] for x in xs)  # noqa: E731
     load = os.getloadavg()[0]
     lines = [
@@ -202,7 +206,7 @@ def main(argv=None) -> str:
         f"(3 columns, {size_mb:.0f} MB), run as a subprocess. Machine: "
         f"{platform.machine()}, {os.cpu_count()} CPU cores, Python {platform.python_version()}; load average "
         f"{load:.1f} at the end (a shared machine: the figures are upper bounds). Before = tree `{args.before}`, "
-        f"after = this tree. Warm: medians of {args.repeat} runs after a warm-up, alternating; empty cache: "
+        f"after = `{after_name}`. Warm: medians of {args.repeat} runs after a warm-up, alternating; empty cache: "
         f"{args.cold_repeat} run(s) each with a fresh cache folder. R peer: `gmwm()` through `Rscript`, CSV read "
         f"included, {args.r_cpu:g} s CPU / {args.r_wall:g} s wall (quoted from issue 18, same machine; R is not "
         "installed here).",

@@ -1,0 +1,82 @@
+"""Benchmark: ``select`` with the 63 default candidates, where its time goes.
+
+    python -m validation.bench_select [--n 1000000] [--max-gm 3] [--repeat 2] [--out results/bench_select.md]
+
+A seeded WN+GM+RW gyro (100 Hz) of N samples. Timed in this process (cold = first call:
+tracing + compile + run; warm = best of ``--repeat`` further calls): the wavelet variance, the
+GMWM fit of the union of the candidates (``WN+QN+RW+DR`` and ``--max-gm`` GM terms: the core
+that fits every sub-model, in order of size, by Levenberg-Marquardt), and ``select`` itself
+(the same core, then every candidate's criterion). Aim (issue 18): ``select`` at most 10 s warm
+at N = 1e6 on the CPU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import jax
+
+from estimator.gmwm import fit
+from estimator.selection import default_candidates, select, union_of
+from estimator.wavelet_variance import wavelet_variance
+from sim.imu_models import NoiseModel
+from validation.files import emit
+
+jax.config.update("jax_enable_x64", True)
+
+TRUTH = ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-4, "tau": 30.0}, {"sqrt_q": 1e-4}], 100.0)
+
+
+def timed(fn, repeat: int) -> tuple[float, float, object]:
+    t = time.perf_counter()
+    out = jax.block_until_ready(fn())
+    cold = time.perf_counter() - t
+    warm = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = jax.block_until_ready(fn())
+        warm = min(warm, time.perf_counter() - t)
+    return cold, warm, out
+
+
+def main(argv=None) -> str:
+    p = argparse.ArgumentParser()
+    p.add_argument("--n", type=int, default=1_000_000)
+    p.add_argument("--max-gm", type=int, default=3)
+    p.add_argument("--repeat", type=int, default=2)
+    p.add_argument("--out", default=None)
+    args = p.parse_args(argv)
+    kinds, kf, freq = TRUTH
+    x = NoiseModel.from_continuous(kinds, kf, freq).simulate(jax.random.key(18), args.n)
+    cands = default_candidates(args.max_gm)
+    union = "+".join(union_of(cands))
+    rows = []
+    wv_c, wv_w, wv = timed(lambda: wavelet_variance(x), args.repeat)
+    rows.append(("wavelet variance", wv_c, wv_w, ""))
+    f_c, f_w, res = timed(lambda: fit(wv, union, freq), args.repeat)
+    rows.append((f"fit of the union {union} (all {len(res.submodel_objective)} sub-models)", f_c, f_w,
+                 f"LM steps of the full model {int(res.num_steps)}, converged {bool(res.converged)}"))
+    s_c, s_w, sel = timed(lambda: select(x, freq), args.repeat)
+    rows.append((f"select, {len(cands)} candidates (WV included)", s_c, s_w, f"chosen {sel.best}"))
+    dev = jax.devices()[0]
+    lines = [
+        f"# `select` with the default candidates (N = {args.n:,})",
+        "",
+        f"Truth {kinds} at {freq:g} Hz; {len(cands)} candidates (max GM {args.max_gm}). Machine: {platform.machine()}, "
+        f"{os.cpu_count()} CPU cores, {dev.platform} ({dev.device_kind}), JAX {jax.__version__}; load average "
+        f"{os.getloadavg()[0]:.1f} at the end (a shared machine: upper bounds). Cold = first call in the process; "
+        f"warm = best of {args.repeat}. Aim: select at most 10 s warm at N = 1e6 on the CPU.",
+        "",
+        "| stage | cold [s] | warm [s] | note |",
+        "|---|---:|---:|---|",
+    ]
+    lines += [f"| {name} | {c:.2f} | {w:.2f} | {note} |" for name, c, w, note in rows]
+    lines.append("")
+    return emit("\n".join(lines), args.out)
+
+
+if __name__ == "__main__":
+    main()
