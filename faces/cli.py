@@ -50,6 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError) as err:
+        from faces.progress import close_all
+
+        close_all()  # no progress bar drawn over the message
         print(f"gmwm: error: {err}", file=sys.stderr)
         return 2
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 
 from faces.io import add_input_arguments
@@ -106,6 +107,16 @@ def summary(result, unit: str, d: dict | None = None) -> str:
     )
 
 
+def not_converged_reason(obj: dict, max_steps: int = 64) -> str:
+    """Why a fit (its JSON object) is not declared converged, for a line on stderr."""
+    steps = obj["num_steps"]
+    why = (f"Levenberg-Marquardt reached its step limit ({steps} of {max_steps})" if steps >= max_steps else
+           f"Levenberg-Marquardt stopped after {steps} steps without meeting its tolerance, and a Gauss-Newton "
+           "step would still lower the objective by more than 1e-8 of it")
+    return (f"the {obj['model']} fit did not converge: {why}; its estimates are the best point reached. "
+            "Fewer GM terms (or a longer recording) usually converge; compare with `gmwm select`.")
+
+
 def run(args: argparse.Namespace) -> int:
     from faces.io import dumps, read_input_array, write_atomic
 
@@ -119,6 +130,10 @@ def run(args: argparse.Namespace) -> int:
     n_boot = 100 if args.B is None else args.B
     if args.ci == "bootstrap" and n_boot < 2:
         raise ValueError(f"--B must be an integer >= 2 (bootstrap replications), got {n_boot}")
+    from faces.progress import Stages
+
+    bar = Stages("gmwm fit", 3 + (args.ci is not None))
+    bar.step(f"reading {args.file}")
     values = read_input_array(args)
 
     enable_compile_cache()
@@ -126,6 +141,7 @@ def run(args: argparse.Namespace) -> int:
 
     from faces.programs import fit
 
+    bar.step(f"fitting {args.model} to N = {values.shape[0]} (all {2 ** len(parse_model(args.model)) - 1} sub-models)")
     result = fit(
         values,
         args.model,
@@ -136,6 +152,8 @@ def run(args: argparse.Namespace) -> int:
         levels=args.levels,
     )
     obj = result.to_dict() | {"file": str(args.file), "column": args.column}
+    if args.ci is not None:
+        bar.step(f"{args.ci} intervals" + (f" (B = {n_boot})" if args.ci == "bootstrap" else ""))
     if args.ci == "asymptotic":
         from estimator.inference import asymptotic_intervals
 
@@ -147,7 +165,11 @@ def run(args: argparse.Namespace) -> int:
         obj = add_intervals(obj, boot.intervals, {"B": n_boot, "seed": args.seed,
                                                   "bootstrap_p_value": float(boot.p_value),
                                                   "converged": float(jnp.mean(boot.converged))})
+    bar.step("output")
     text = dumps(obj)
+    bar.close()
+    if not obj["converged"]:
+        print(f"gmwm: warning: {not_converged_reason(obj)}", file=sys.stderr)
     if args.out:
         write_atomic(args.out, text + "\n")
     if args.json:

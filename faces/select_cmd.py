@@ -92,6 +92,10 @@ def run(args: argparse.Namespace) -> int:
         from estimator.selection import parse_candidates
 
         cands = ["+".join(k) for k in parse_candidates(args.candidates)]  # bad terms fail before the file is read
+    from faces.progress import Stages
+
+    bar = Stages("gmwm select", 3)
+    bar.step(f"reading {args.file}")
     values = read_input_array(args)  # float64 numpy: one copy into JAX, no Python list
 
     enable_compile_cache()
@@ -99,12 +103,16 @@ def run(args: argparse.Namespace) -> int:
 
     from estimator.selection import select
 
+    what = f"{len(cands)} candidates" if cands is not None else f"the default candidates (max {args.max_gm} GM)"
+    bar.step(f"fitting {what} to N = {values.shape[0]}, {args.criterion} criterion")
     sel = select(jnp.asarray(values), args.freq, cands, criterion=args.criterion, b=n_boot, key=args.seed,
                  max_gm=args.max_gm, robust=args.robust, eff=args.eff, weighting=args.weighting, levels=args.levels)
     obj = sel.to_dict() | {"file": str(args.file), "column": args.column}
     if args.criterion == "bootstrap":
         obj["seed"] = args.seed
+    bar.step("output")
     text = dumps(obj)
+    bar.close()
     if args.out:
         write_atomic(args.out, text + "\n")
     if args.json:
