@@ -74,11 +74,13 @@ def _run(tree: Path, file: Path, cache: Path) -> tuple[float, float, str]:
 STAGE_SCRIPT = r"""
 import json, sys, time
 t_first = time.time()
-stages = {}
+stages, cpu = {}, {}
 t = time.perf_counter()
+c = time.process_time()
 def lap(name):
-    global t
-    now = time.perf_counter(); stages[name] = now - t; t = now
+    global t, c
+    now, cnow = time.perf_counter(), time.process_time()
+    stages[name] = now - t; cpu[name] = cnow - c; t, c = now, cnow
 mode, file = sys.argv[1], sys.argv[2]
 import faces.cli
 faces.cli.build_parser()
@@ -96,16 +98,16 @@ if mode == "before":
     lap("conversion to a JAX array")
     r = estimator.gmwm.fit(x, "WN+RW", 100.0)
     jax.block_until_ready(r)
-    first = time.perf_counter() - t
-    t0 = time.perf_counter()
+    first, cfirst = time.perf_counter() - t, time.process_time() - c
+    t0, c0 = time.perf_counter(), time.process_time()
     r = estimator.gmwm.fit(x, "WN+RW", 100.0)
     jax.block_until_ready(r)
-    run = time.perf_counter() - t0
-    stages["program: load from the store (or trace)"] = 0.0
-    stages["trace + compile or cache load"] = first - run
-    stages["fit (execution)"] = run
+    run, crun = time.perf_counter() - t0, time.process_time() - c0
+    stages["program: load from the store (or trace)"] = cpu["program: load from the store (or trace)"] = 0.0
+    stages["trace + compile or cache load"], cpu["trace + compile or cache load"] = first - run, cfirst - crun
+    stages["fit (execution)"], cpu["fit (execution)"] = run, crun
     how = "traced; JAX cache"
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
 else:
     from faces.io import read_column_array
     from faces import programs
@@ -121,18 +123,18 @@ else:
     lap("program: load from the store (or trace)")
     r = compiled(x, f)
     jax.block_until_ready(r)
-    first = time.perf_counter() - t
-    t0 = time.perf_counter()
+    first, cfirst = time.perf_counter() - t, time.process_time() - c
+    t0, c0 = time.perf_counter(), time.process_time()
     r = compiled(x, f)
     jax.block_until_ready(r)
-    run = time.perf_counter() - t0
-    stages["trace + compile or cache load"] = first - run
-    stages["fit (execution)"] = run
-    t = time.perf_counter()
+    run, crun = time.perf_counter() - t0, time.process_time() - c0
+    stages["trace + compile or cache load"], cpu["trace + compile or cache load"] = first - run, cfirst - crun
+    stages["fit (execution)"], cpu["fit (execution)"] = run, crun
+    t, c = time.perf_counter(), time.process_time()
 from faces.io import dumps
 text = dumps(r.to_dict() | {"file": file, "column": "gyro_x"})
 lap("output (to_dict, JSON)")
-print(json.dumps({"t_first": t_first, "stages": stages, "how": how}))
+print(json.dumps({"t_first": t_first, "stages": stages, "cpu": cpu, "how": how}))
 """
 
 
@@ -145,6 +147,7 @@ def stage_run(mode: str, file: Path, cache: Path, tree: Path = ROOT) -> dict:
         raise RuntimeError(f"stage script ({mode}) failed: {proc.stderr[-2000:]}")
     res = json.loads(proc.stdout.strip().splitlines()[-1])
     res["stages"] = {"Python start": res["t_first"] - t_spawn} | res["stages"]
+    res["cpu"] = {"Python start": float("nan")} | res["cpu"]
     return res
 
 
@@ -211,15 +214,15 @@ def main(argv=None) -> str:
         f"included, {args.r_cpu:g} s CPU / {args.r_wall:g} s wall (quoted from issue 18, same machine; R is not "
         "installed here).",
         "",
-        "| command | cache | wall [s] | CPU user+sys [s] | CPU vs R | wall vs R |",
+        "| command | cache | wall [s] | CPU user+sys [s] | R CPU / CPU | R wall / wall |",
         "|---|---|---:|---:|---:|---:|",
     ]
     for k in trees:
         for label, xs in (("warm", times[k]), ("empty", cold[k])):
             w, c = med(xs, 0), med(xs, 1)
-            lines.append(f"| gmwm fit ({k}) | {label} | {w:.2f} | {c:.2f} | {args.r_cpu / c:.2f}x less | "
-                         f"{args.r_wall / w:.2f}x less |")
-    lines.append(f"| R gmwm() (quoted) | - | {args.r_wall:.2f} | {args.r_cpu:.2f} | 1x | 1x |")
+            lines.append(f"| gmwm fit ({k}) | {label} | {w:.2f} | {c:.2f} | {args.r_cpu / c:.2f} | "
+                         f"{args.r_wall / w:.2f} |")
+    lines.append(f"| R gmwm() (quoted) | - | {args.r_wall:.2f} | {args.r_cpu:.2f} | 1 | 1 |")
     w_b, w_a = med(times["before"], 0), med(times["after"], 0)
     c_b, c_a = med(times["before"], 1), med(times["after"], 1)
     lines += [
@@ -228,17 +231,19 @@ def main(argv=None) -> str:
         f"`--json` output identical before and after: {'yes' if same_text else 'NO'} "
         f"(as parsed JSON: {'yes' if same_json else 'NO'}).",
         "",
-        "Per stage (one fresh process each, warm cache; wall seconds):",
+        "Per stage (one fresh process each, warm cache; wall and CPU seconds of the process, all its threads):",
         "",
-        "| stage | before [s] | after [s] |",
-        "|---|---:|---:|",
+        "| stage | before wall [s] | after wall [s] | before CPU [s] | after CPU [s] |",
+        "|---|---:|---:|---:|---:|",
     ]
     names = list(dict.fromkeys(list(stages["before"]["stages"]) + list(stages["after"]["stages"])))
     for name in names:
         b, a = stages["before"]["stages"].get(name), stages["after"]["stages"].get(name)
-        lines.append(f"| {name} | {b:.3f} | {a:.3f} |")
-    lines.append(f"| total | {sum(stages['before']['stages'].values()):.3f} | "
-                 f"{sum(stages['after']['stages'].values()):.3f} |")
+        cb, ca = stages["before"]["cpu"].get(name), stages["after"]["cpu"].get(name)
+        lines.append(f"| {name} | {b:.3f} | {a:.3f} | {cb:.3f} | {ca:.3f} |")
+    tot = {k: (sum(v["stages"].values()), sum(x for x in v["cpu"].values() if x == x)) for k, v in stages.items()}
+    lines.append(f"| total | {tot['before'][0]:.3f} | {tot['after'][0]:.3f} | {tot['before'][1]:.3f} | "
+                 f"{tot['after'][1]:.3f} |")
     lines += ["", f"Fit program: before {stages['before']['how']}; after {stages['after']['how']}.", ""]
     return emit("\n".join(lines), args.out)
 
