@@ -67,15 +67,19 @@ def fit_with_intervals(
     file: str = "",
     column=None,
     progress: Callable[[str], None] = lambda s: None,
+    fit=None,
 ):
     """The GMWM fit of ``values`` and its JSON object (:func:`fit_object`), with asymptotic or
     parametric-bootstrap (``b`` replications, ``seed``) intervals when ``ci`` asks for them.
-    ``progress`` hears each stage. Returns ``(result, obj)``."""
+    ``progress`` hears each stage. ``fit`` replaces :func:`estimator.gmwm.fit` (same arguments
+    and result: the CLI passes its stored, pre-traced programs, ``faces.programs.fit``).
+    Returns ``(result, obj)``."""
     if ci is not None and ci not in CI_METHODS:
         raise ValueError(f"intervals must be one of {CI_METHODS} or None, got {ci!r}")
     import jax.numpy as jnp
 
-    from estimator.gmwm import fit
+    if fit is None:
+        from estimator.gmwm import fit
 
     result = fit(jnp.asarray(values), model, freq, robust=robust, eff=eff, weighting=weighting, levels=levels)
     if ci == "asymptotic":

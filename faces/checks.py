@@ -309,13 +309,14 @@ def sep_hint(path: Path, sep: str | None) -> str:
     return ""
 
 
-def read_checked(args: argparse.Namespace) -> list[float]:
+def read_checked(args: argparse.Namespace):
     """The column chosen by ``--column`` (or by :func:`faces.columns.default_column`, said on stderr
     and written back to ``args.column`` so that the JSON names it), read by
-    :func:`faces.io.read_column`; refuses fewer than :data:`MIN_SAMPLES` values and a constant column
+    :func:`faces.io.read_column_array` (a float64 numpy array); refuses fewer than
+    :data:`MIN_SAMPLES` values and a constant column
     (its wavelet variance is zero at every scale: no noise model, and no WIC, describes it)."""
     from faces.columns import default_column
-    from faces.io import SEPARATORS, read_column
+    from faces.io import SEPARATORS, read_column_array
 
     path = check_input_file(args.file)
     check_read_memory(path)
@@ -329,7 +330,7 @@ def read_checked(args: argparse.Namespace) -> list[float]:
         if msg:
             note(msg)
     try:
-        values = read_column(path, args.column, sep=sep, header=header)
+        values = read_column_array(path, args.column, sep=sep, header=header)
     except UnicodeDecodeError:
         raise ValueError(f"{path} is a binary file, not a CSV/text recording") from None
     except ValueError as err:
@@ -370,7 +371,9 @@ def check_values(path, column, values: list[float]) -> None:
         raise ValueError(
             f"{path}: column {column!r} has {len(values)} value(s); at least {MIN_SAMPLES} are needed for one Haar scale"
         )
-    lo, hi = min(values), max(values)
+    import numpy as np
+
+    lo, hi = float(np.min(values)), float(np.max(values))
     if lo == hi:
         raise ValueError(
             f"{path}: column {column!r} is constant (every value is {lo!r}): its wavelet variance is "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 
 from faces.io import add_input_arguments
@@ -11,12 +12,15 @@ from faces.io import add_input_arguments
 
 def enable_compile_cache() -> None:
     """JAX's persistent compilation cache, so that a second ``gmwm`` call does not compile again
-    (``$GMWM_CACHE_DIR``, default ``~/.cache/gmwm/jax``)."""
+    (``$GMWM_CACHE_DIR``, default ``~/.cache/gmwm/jax``). Every program is kept, however quick its
+    compile (minimum compile time 0 s): a one-shot process runs a dozen small eager programs (the
+    KF table of ``to_dict``, the checks), each compiled in 10-20 ms and loaded in a few; with
+    JAX's default threshold they cost ``gmwm fit`` about 0.2-1 s of every run."""
     import jax
 
     path = os.environ.get("GMWM_CACHE_DIR") or str(Path.home() / ".cache" / "gmwm" / "jax")
     jax.config.update("jax_compilation_cache_dir", path)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 
 
 def add_parser(sub) -> None:
@@ -74,8 +78,18 @@ def summary(result, unit: str, d: dict | None = None) -> str:
     )
 
 
+def not_converged_reason(obj: dict, max_steps: int = 64) -> str:
+    """Why a fit (its JSON object) is not declared converged, for a line on stderr."""
+    steps = obj["num_steps"]
+    why = (f"Levenberg-Marquardt reached its step limit ({steps} of {max_steps})" if steps >= max_steps else
+           f"Levenberg-Marquardt stopped after {steps} steps without meeting its tolerance, and a Gauss-Newton "
+           "step would still lower the objective by more than 1e-8 of it")
+    return (f"the {obj['model']} fit did not converge: {why}; its estimates are the best point reached. "
+            "Fewer GM terms (or a longer recording) usually converge; compare with `gmwm select`.")
+
+
 def run(args: argparse.Namespace) -> int:
-    from faces.io import dumps, read_input, write_atomic
+    from faces.io import dumps, read_input_array, write_atomic
 
     if not args.freq > 0 or args.freq == float("inf"):
         raise ValueError(f"--freq must be a finite frequency > 0 Hz, got {args.freq!r}")
@@ -89,7 +103,11 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--method mle takes none of --ci, --robust, --plot (they apply to the GMWM fit)")
     if args.ci == "bootstrap" and n_boot < 2:
         raise ValueError(f"--B must be an integer >= 2 (bootstrap replications), got {n_boot}")
-    values = read_input(args)
+    from faces.progress import Stages
+
+    bar = Stages("gmwm fit", 3 + (args.ci is not None))
+    bar.step(f"reading {args.file}")
+    values = read_input_array(args)
 
     enable_compile_cache()
     from estimator.report import fit_with_intervals
@@ -101,11 +119,20 @@ def run(args: argparse.Namespace) -> int:
 
         start = fit(jnp.asarray(values), args.model, args.freq, robust=args.robust, eff=args.eff,
                     weighting=args.weighting, levels=args.levels)
+        bar.close()
         return _run_mle(args, values, start)
+    from faces.programs import fit
+
+    bar.step(f"fitting {args.model} to N = {values.shape[0]} (all {2 ** len(parse_model(args.model)) - 1} sub-models)")
     result, obj = fit_with_intervals(values, args.model, args.freq, robust=args.robust, eff=args.eff,
                                      weighting=args.weighting, levels=args.levels, ci=args.ci, b=n_boot,
-                                     seed=args.seed, file=str(args.file), column=args.column)
+                                     seed=args.seed, file=str(args.file), column=args.column, progress=bar.step,
+                                     fit=fit)
+    bar.step("output")
     text = dumps(obj)
+    bar.close()
+    if not obj["converged"]:
+        print(f"gmwm: warning: {not_converged_reason(obj)}", file=sys.stderr)
     if args.out:
         write_atomic(args.out, text + "\n")
     if args.json:
