@@ -122,10 +122,19 @@ def _fit_core(
 ):
     cov = pilot_covariance(layout, nu_hat, tau, n, eff)
     whiten = whitening(cov, weighting)
+    return solve_submodels(nu_hat, tau, whiten, layout, n_starts, max_steps, rtol), whiten, cov
+
+
+def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_steps: int, rtol: float,
+                    grid_tau=None) -> _Core:
+    """Every sub-model fitted under a given whitening ``W`` (grid + NNLS starts, the nested
+    sub-model starts, Levenberg-Marquardt; traceable). ``nu_hat`` and ``tau`` may stack several
+    recordings' scales (:mod:`estimator.replicates`); ``grid_tau`` (default ``tau``) are the
+    distinct dyadic scales on which the GM grid is laid."""
     k = layout.n_components
     masks, lv_idx, lv_sub = _level_tables(k)
     owner = jnp.asarray([c for c, (a, b) in enumerate(layout.slices) for _ in range(a, b)])
-    grid_u, _, template = grid_starts(layout, nu_hat, whiten, tau, n_starts)
+    grid_u, _, template = grid_starts(layout, nu_hat, whiten, tau, n_starts, grid_tau)
     solver = optx.LevenbergMarquardt(rtol=rtol, atol=rtol)
     # Amplitudes may not fall below 1e-6 of the start's floor (a share of ~1e-16 of the WV): a
     # component the data do not support then stops there, with a zero gradient, instead of
@@ -192,7 +201,7 @@ def _fit_core(
     )
     (u, obj, conv, steps), _ = jax.lax.scan(level, init, (lv_idx, lv_sub))
     u = jax.vmap(layout.sort_gm)(u)
-    return _Core(u, obj, conv, steps), whiten, cov
+    return _Core(u, obj, conv, steps)
 
 
 class GMWMFit(eqx.Module):

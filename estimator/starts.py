@@ -113,10 +113,13 @@ def grid_starts(
     whiten: Float[Array, "J J"],
     tau: Float[Array, " J"],
     n_best: int,
+    grid_tau: Float[Array, " G"] | None = None,
 ) -> tuple[Float[Array, "M S p"], Float[Array, "M S"], Float[Array, "M p"]]:
     """The ``n_best`` best grid starts of every sub-model, with their objectives, and for every
-    sub-model a template whose absent components sit at the floor amplitude (see ``FLOOR``)."""
-    log_b, n_points = gm_grid(layout, tau)
+    sub-model a template whose absent components sit at the floor amplitude (see ``FLOOR``).
+    ``grid_tau`` (default ``tau``): the scales the GM grid is laid on, when ``tau`` stacks the
+    scales of several recordings (and so repeats them)."""
+    log_b, n_points = gm_grid(layout, tau if grid_tau is None else grid_tau)
     bw = whiten @ nu_hat
 
     def per_point(lb):
