@@ -310,8 +310,16 @@ def _finish(core, whiten, cov, wvs, layout: Layout, freq, weighting: str) -> Joi
 
 @partial(jax.jit, static_argnames=("layout", "ns", "robust", "eff", "weighting", "n_starts", "max_steps", "rtol"))
 def fit_replicates_nu(
-    nus, freq, layout: Layout, ns: tuple[int, ...], robust: bool, eff: float, weighting: str,
-    n_starts: int = 4, max_steps: int = 64, rtol: float = 1e-8,
+    nus,
+    freq,
+    layout: Layout,
+    ns: tuple[int, ...],
+    robust: bool,
+    eff: float,
+    weighting: str,
+    n_starts: int = 4,
+    max_steps: int = 64,
+    rtol: float = 1e-8,
 ) -> JointFit:
     """The joint fit of given wavelet variances ``nus`` (a tuple, run r with ``N_r = ns[r]`` samples
     and its own J_r): traceable and vmappable over a batch of stacks (the Monte Carlo studies)."""
@@ -331,7 +339,7 @@ def _check(model, freq, weighting, n_starts, sizes) -> Layout:
         raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
     if not isinstance(n_starts, int) or n_starts < 1:
         raise ValueError(f"n_starts must be a positive integer, got {n_starts!r}")
-    if layout.n_params > sum(sizes):
+    if sizes and layout.n_params > sum(sizes):
         raise ValueError(
             f"model {'+'.join(layout.kinds)} has {layout.n_params} parameters but the replicates have only "
             f"{sum(sizes)} scales together: a GMWM fit needs at least as many scales as parameters"
@@ -342,20 +350,29 @@ def _check(model, freq, weighting, n_starts, sizes) -> Layout:
 def replicate_wvs(
     xs, *, robust: bool = False, eff: float = 0.6, levels: int | None = None, names: list[str] | None = None
 ) -> list[WaveletVariance]:
-    """Each recording's wavelet variance (its own default J, or ``levels`` for all); an error names
-    the recording (``names[i]``, default ``replicate i+1``) that is too short or not a finite 1-D series."""
+    """Each recording's wavelet variance (its own default J, or ``levels`` for all). Every recording
+    is checked before any WV is computed; an error names the recording (``names[i]``, default
+    ``replicate i+1``) that is too short for the scales asked or not a finite 1-D series."""
     if isinstance(xs, (str, bytes)) or not hasattr(xs, "__len__") or len(xs) < 1:
         raise ValueError("fit_replicates expects a non-empty list of series (one per recording)")
     names = names or [f"replicate {i + 1}" for i in range(len(xs))]
-    out = []
+    if len(names) != len(xs):
+        raise ValueError(f"{len(names)} names for {len(xs)} recordings")
+    arrays = []
     for name, x in zip(names, xs, strict=True):
+        arr = jnp.asarray(x, dtype=jnp.float64)
+        if arr.ndim != 1:
+            raise ValueError(f"{name}: the series must be one-dimensional, got shape {tuple(arr.shape)}")
+        bad = ~jnp.isfinite(arr)
+        if bool(jnp.any(bad)):
+            k = int(jnp.argmax(bad))
+            raise ValueError(f"{name}: the series has a non-finite value {arr[k].item()!r} at index {k}")
         try:
-            n = int(jnp.shape(x)[0]) if jnp.ndim(x) >= 1 else 0
-            check_levels(n, levels)
-            out.append(wavelet_variance(x, robust=robust, eff=eff, levels=levels))
+            check_levels(arr.shape[0], levels)
         except ValueError as err:
             raise ValueError(f"{name}: {err}") from None
-    return out
+        arrays.append(arr)
+    return [wavelet_variance(x, robust=robust, eff=eff, levels=levels) for x in arrays]
 
 
 def fit_replicates(
@@ -388,12 +405,21 @@ def fit_replicates(
         if len({(w.robust, w.eff) for w in wvs}) != 1:
             raise ValueError("the replicates' wavelet variances must all be classic, or all robust with one eff")
     else:
+        _check(model, freq, weighting, n_starts, ())
         wvs = replicate_wvs(xs, robust=robust, eff=eff, levels=levels, names=names)
     sizes = tuple(w.levels for w in wvs)
     layout = _check(model, freq, weighting, n_starts, sizes)
     return fit_replicates_nu(
-        tuple(w.nu2 for w in wvs), jnp.asarray(freq, dtype=jnp.float64), layout, tuple(w.n for w in wvs),
-        wvs[0].robust, wvs[0].eff, weighting, n_starts, max_steps, rtol,
+        tuple(w.nu2 for w in wvs),
+        jnp.asarray(freq, dtype=jnp.float64),
+        layout,
+        tuple(w.n for w in wvs),
+        wvs[0].robust,
+        wvs[0].eff,
+        weighting,
+        n_starts,
+        max_steps,
+        rtol,
     )
 
 
@@ -466,8 +492,9 @@ def _joint_bootstrap_core(key, u, freq, c, layout, ns, sizes, robust, eff, weigh
     return l_est, l_kf, fits.objective, fits.run_p_value, fits.converged
 
 
-def joint_bootstrap(res: JointFit, key: PRNGKeyArray | int = 0, b: int = 100, *, level: float = 0.95,
-                    method: str = "normal") -> JointBootstrap:
+def joint_bootstrap(
+    res: JointFit, key: PRNGKeyArray | int = 0, b: int = 100, *, level: float = 0.95, method: str = "normal"
+) -> JointBootstrap:
     """Parametric bootstrap from the pooled model (see :class:`JointBootstrap`); the refits use the
     estimator's own joint core (joint pilot weighting, starts, solver), one compiled ``lax.map``."""
     from .inference import _bootstrap_intervals

@@ -20,8 +20,8 @@ def enable_compile_cache() -> None:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("fit", help="GMWM fit of a noise model to one column of a CSV/text file")
-    add_input_arguments(p)
+    p = sub.add_parser("fit", help="GMWM fit of a noise model to one column of a CSV/text file (or of several, jointly)")
+    add_input_arguments(p, many=True)
     p.add_argument("--freq", type=float, required=True, help="sampling frequency in Hz")
     p.add_argument("--model", required=True, help="e.g. WN+GM+RW (terms WN, QN, GM, RW, DR; GM may repeat)")
     p.add_argument("--robust", action="store_true", help="robust (Tukey biweight) wavelet variance")
@@ -116,6 +116,12 @@ def run(args: argparse.Namespace) -> int:
     n_boot = 100 if args.B is None else args.B
     if args.ci == "bootstrap" and n_boot < 2:
         raise ValueError(f"--B must be an integer >= 2 (bootstrap replications), got {n_boot}")
+    if isinstance(args.file, list) and len(args.file) > 1:  # replicates: one model for several recordings
+        from faces.replicates_cmd import run_replicates
+
+        return run_replicates(args)
+    if isinstance(args.file, list):
+        args.file = args.file[0]
     values = read_input(args)
 
     enable_compile_cache()

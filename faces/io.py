@@ -16,9 +16,13 @@ from sim.files import write_atomic  # noqa: F401  (re-exported for the faces)
 SEPARATORS = {"comma": ",", "semicolon": ";", "tab": "\t", "whitespace": None}
 
 
-def add_input_arguments(p) -> None:
-    """The recording arguments every file subcommand takes: FILE, --column, --sep, --no-header."""
-    p.add_argument("file")
+def add_input_arguments(p, many: bool = False) -> None:
+    """The recording arguments every file subcommand takes: FILE, --column, --sep, --no-header
+    (``many``: one or more FILEs, replicates of one sensor, as a list)."""
+    if many:
+        p.add_argument("file", nargs="+", help="one recording, or several recordings (replicates) fitted jointly")
+    else:
+        p.add_argument("file")
     p.add_argument("--column", default=None, help="header name or 0-based index (default: first)")
     p.add_argument("--sep", default="comma", choices=list(SEPARATORS))
     p.add_argument("--no-header", action="store_true", help="the file has no header row")

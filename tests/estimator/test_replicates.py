@@ -1,0 +1,132 @@
+"""The joint fit of replicates and its agreement test (estimator/replicates.py)."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from estimator.gmwm import fit
+from estimator.inference import asymptotic_intervals
+from estimator.replicates import fit_replicates, joint_asymptotic_intervals, joint_bootstrap
+from sim.imu_models import NoiseModel, RandomWalk, WhiteNoise
+
+FREQ = 100.0
+TRUE = NoiseModel((WhiteNoise(1.0), RandomWalk(1e-5)))
+
+
+def _runs(seed, lengths, odd=None):
+    ks = jax.random.split(jax.random.key(seed), len(lengths))
+    models = [odd if (odd is not None and i == 0) else TRUE for i in range(len(lengths))]
+    return [m.simulate(k, n) for m, k, n in zip(models, ks, lengths, strict=True)]
+
+
+@pytest.fixture(scope="module")
+def joint():
+    xs = _runs(3, (2**12, 2**11, 2**13))
+    return xs, fit_replicates(xs, "WN+RW", FREQ)
+
+
+def test_one_replicate_is_the_single_fit():
+    """With one recording the joint pilot, weighting, starts and solver are the single fit's."""
+    x = _runs(0, (2**12,))[0]
+    single, joint = fit(x, "WN+RW", FREQ), fit_replicates([x], "WN+RW", FREQ)
+    np.testing.assert_allclose(joint.u, single.u, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(joint.objective, single.objective, rtol=1e-10)
+    np.testing.assert_allclose(joint.p_value, single.p_value, rtol=1e-8)
+    np.testing.assert_allclose(joint.cov, single.cov, rtol=1e-12)
+    # one run: its share of the objective is the objective, with the goodness of fit's law
+    np.testing.assert_allclose(joint.run_objective[0], single.objective, rtol=1e-10)
+    np.testing.assert_allclose(joint.run_p_value[0], single.p_value, rtol=1e-8)
+    a, b = asymptotic_intervals(single), joint_asymptotic_intervals(joint)
+    np.testing.assert_allclose(b.kf_se, a.kf_se, rtol=1e-8)
+
+
+def test_joint_objective_is_the_sum_over_runs(joint):
+    """Brute force: each run's own scales, a block-diagonal V, Q = sum_r sum_j d_rj^2 / V_r,jj."""
+    xs, res = joint
+    sizes = [w.levels for w in res.wvs]
+    assert sizes == [10, 9, 11]  # each run its own default J = floor(log2 N) - 1
+    assert res.dof == sum(sizes) - 2
+    q = 0.0
+    start = 0
+    for i, w in enumerate(res.wvs):
+        tau = 2.0 ** np.arange(1, w.levels + 1)
+        d = np.asarray(w.nu2) - np.asarray(res.model.theoretical_wv(tau))
+        block = np.asarray(res.cov)[start : start + w.levels, start : start + w.levels]
+        q_r = float(np.sum(d**2 / np.diag(block)))
+        np.testing.assert_allclose(res.run_objective[i], q_r, rtol=1e-9)
+        q += q_r
+        # off-diagonal blocks are zero: the recordings are independent
+        assert np.all(np.asarray(res.cov)[start : start + w.levels, start + w.levels :] == 0.0)
+        start += w.levels
+    np.testing.assert_allclose(res.objective, q, rtol=1e-9)
+    np.testing.assert_allclose(jnp.sum(res.run_objective), q, rtol=1e-9)
+    # the weighting's V_r is the model covariance for N_r samples (not a pooled N)
+    blk = np.asarray(res.cov)[:10, :10]
+    assert blk[0, 0] > np.asarray(res.cov)[19, 19]  # run 1 (N = 4096) is noisier than run 3 (N = 8192)
+    assert res.converged
+    assert 0.0 < float(res.p_value) < 1.0 and np.all((res.run_p_value > 0) & (res.run_p_value < 1))
+
+
+def test_the_joint_fit_is_more_precise_than_each_run(joint):
+    """The sandwich SE of the joint fit is below every single run's (the information adds up)."""
+    xs, res = joint
+    se_joint = joint_asymptotic_intervals(res).kf_se
+    for x in xs:
+        se = asymptotic_intervals(fit(x, "WN+RW", FREQ)).kf_se
+        assert np.all(np.asarray(se_joint) < np.asarray(se))
+
+
+def test_a_run_with_doubled_white_noise_is_named():
+    odd = NoiseModel((WhiteNoise(2.0), RandomWalk(1e-5)))
+    res = fit_replicates(_runs(5, (2**12, 2**11, 2**13), odd=odd), "WN+RW", FREQ, names=["a.csv", "b.csv", "c.csv"])
+    assert float(res.p_value) < 1e-6
+    assert int(jnp.argmin(res.run_p_value)) == 0 and float(res.run_p_value[0]) < 1e-6
+    d = res.to_dict(["a.csv", "b.csv", "c.csv"])
+    worst = d["replicates"][0]["worst_scales"]
+    assert d["replicates"][0]["file"] == "a.csv" and d["replicates"][0]["n"] == 2**12
+    # WN dominates the small scales: that is where run a departs, upwards
+    assert worst[0]["tau"] <= 4 / FREQ and worst[0]["z"] > 5
+    assert d["joint_p_value"] == d["p_value"]
+
+
+def test_errors_name_the_replicate():
+    xs = _runs(1, (2**10, 2**6))
+    with pytest.raises(ValueError, match=r"^b\.csv: levels = 8 is not available for N = 64"):
+        fit_replicates(xs, "WN+RW", FREQ, levels=8, names=["a.csv", "b.csv"])
+    with pytest.raises(ValueError, match="replicate 2: the series has a non-finite value"):
+        fit_replicates([xs[0], xs[1].at[3].set(jnp.nan)], "WN+RW", FREQ)
+    with pytest.raises(ValueError, match="non-empty list"):
+        fit_replicates([], "WN+RW", FREQ)
+    with pytest.raises(ValueError, match="weighting must be one of"):
+        fit_replicates(xs, "WN+RW", FREQ, weighting="nope")
+
+
+@pytest.mark.slow
+def test_agreement_null_is_calibrated():
+    """Monte Carlo: B = 200 sets of 3 runs (N = 2^12) from one model. The joint p-values and each
+    run's are uniform: KS distance below its 1% critical value 1.63 / sqrt(B); the 5% rejection
+    rate within 3 MC SE (sqrt(0.05 0.95 / 200) = 0.015)."""
+    from validation.study_replicates import ks_distance, simulate_pvalues
+
+    b = 200
+    p, p_r, _ = simulate_pvalues(jax.random.key(7), 2**12, 3, b)
+    crit = 1.63 / np.sqrt(b)
+    assert ks_distance(p) < crit
+    for r in range(3):
+        assert ks_distance(p_r[:, r]) < crit
+    assert abs(float(jnp.mean(p < 0.05)) - 0.05) < 3 * 0.0154
+
+
+@pytest.mark.slow
+def test_joint_bootstrap_matches_the_sandwich(joint):
+    """The pooled-model bootstrap's SE (B = 100) agrees with the sandwich within its own MC error
+    (the SE of an SD from B normal draws is about SD / sqrt(2 B): 7%; 25% allows for the
+    asymptotics at N = 2^11..2^13)."""
+    _, res = joint
+    boot = joint_bootstrap(res, 0, 100)
+    asym = joint_asymptotic_intervals(res)
+    np.testing.assert_allclose(boot.intervals.kf_se, asym.kf_se, rtol=0.25)
+    assert float(jnp.mean(boot.converged)) > 0.95
