@@ -464,15 +464,18 @@ class JointBootstrap(eqx.Module):
 
     Attributes:
         intervals: the bootstrap :class:`Intervals` (``"normal"``: ``l_hat -/+ z sd*`` on the links).
-        p_value: the bootstrap goodness of fit ``(1 + #{Q*_b >= Q}) / (B + 1)``.
-        objective, run_p_value: the refits' joint objectives (B) and per-run p-values (B x R).
+        p_value: the bootstrap goodness of fit ``(1 + #{Q*_b >= Q}) / (B + 1)``: the agreement test
+            calibrated by simulation from the pooled model, not by the Gaussian linearisation.
+        run_p_value: per run, ``(1 + #{Q*_{b,r} >= Q_r}) / (B + 1)``.
+        objective, run_objective: the refits' joint objectives (B) and per-run shares (B x R).
         est_links, kf_links, converged: the refits' link vectors and convergence.
     """
 
     intervals: Intervals
     p_value: Float[Array, ""]
     objective: Float[Array, " B"]
-    run_p_value: Float[Array, "B R"]
+    run_p_value: Float[Array, " R"]
+    run_objective: Float[Array, "B R"]
     est_links: Float[Array, "B p"]
     kf_links: Float[Array, "B k"]
     converged: Bool[Array, " B"]
@@ -489,7 +492,7 @@ def _joint_bootstrap_core(key, u, freq, c, layout, ns, sizes, robust, eff, weigh
 
     fits = jax.lax.map(one, nus)
     l_est, l_kf = jax.vmap(lambda v: links(layout, v, freq))(fits.u)
-    return l_est, l_kf, fits.objective, fits.run_p_value, fits.converged
+    return l_est, l_kf, fits.objective, fits.run_objective, fits.converged
 
 
 def joint_bootstrap(
@@ -510,10 +513,11 @@ def joint_bootstrap(
     wv0 = res.wvs[0]
     c = biweight_tuning(wv0.eff) if wv0.robust else jnp.float64(jnp.inf)
     ns, sizes = tuple(w.n for w in res.wvs), tuple(w.levels for w in res.wvs)
-    l_est, l_kf, obj, p_r, conv = _joint_bootstrap_core(
+    l_est, l_kf, obj, q_r, conv = _joint_bootstrap_core(
         key, res.u, res.freq, c, layout, ns, sizes, wv0.robust, wv0.eff, res.weighting, b
     )
     l_hat_est, l_hat_kf = links(layout, res.u, res.freq)
     intervals = _bootstrap_intervals(layout, l_hat_est, l_hat_kf, l_est, l_kf, ~res.at_boundary, level, method)
     p_value = (1.0 + jnp.sum(obj >= res.objective)) / (b + 1.0)
-    return JointBootstrap(intervals, p_value, obj, p_r, l_est, l_kf, conv)
+    p_r = (1.0 + jnp.sum(q_r >= res.run_objective[None, :], axis=0)) / (b + 1.0)
+    return JointBootstrap(intervals, p_value, obj, p_r, q_r, l_est, l_kf, conv)

@@ -234,6 +234,8 @@ def run_replicates(args: argparse.Namespace) -> int:
                 "converged": float(jnp.mean(boot.converged)),
             },
         )
+        for rep, pb in zip(obj["replicates"], boot.run_p_value.tolist(), strict=True):
+            rep["bootstrap_p_value"] = pb
     text = dumps(obj)
     if args.out:
         write_atomic(args.out, text + "\n")
