@@ -27,8 +27,11 @@ block-diagonal, so ``Q_r = d_r^T Omega_r d_r`` with ``d_r = nu_hat_r - nu_r(thet
     E[Q_r] = tr(B_rr),     Var[Q_r] = 2 |B_rr|_F^2,
 
 and is referred to Satterthwaite's ``g_r chi-square(h_r)``: a run whose WV departs from the
-pooled model more than noise explains gets a small ``p_r``. The joint statistic is ``Q = sum_r
-Q_r``, the joint objective, with the joint fit's calibrated p-value. Per scale, ``d = K e`` with
+pooled model more than noise explains gets a small ``p_r``. The joint statistic is ``Q_S = sum_r
+Q_r`` with the same law from the whole of ``B`` (the runs' residuals are correlated through the
+common fit). Both use the scales with ``eta_j >= ETA_MIN`` only (see ``ETA_MIN``); the goodness of
+fit ``p_value`` uses all, as a single fit's. :func:`joint_bootstrap` calibrates the same statistics
+by simulation instead. Per scale, ``d = K e`` with
 ``K = I - G (W G)^+ W``, and ``z_{r,j} = d_{r,j} / sd(d_{r,j})`` (``Cov(d) = K V K^T``) names the
 scales where a run disagrees (``worst_scales``: the largest ``|z|``).
 
@@ -70,6 +73,11 @@ COV_FLOOR = 1e-7
 """The floor ``(COV_FLOOR nu_hat)^2`` on the variances of nu_hat, as in a single fit's weighting."""
 N_WORST = 3
 """How many scales ``worst_scales`` names per run."""
+ETA_MIN = 8.0
+"""The agreement statistic uses the scales with ``eta_j = M_j / 2^j >= ETA_MIN`` only (by default all
+but the 3 largest of each run). At the largest scales nu_hat is a chi-square on 1-7 degrees of
+freedom, far from the Gaussian of the linearisation: measured at N = 2^18, R = 3 (WN+RW), the test on
+all scales rejected 19.5% of agreeing runs at the 5% level (B = 200); see results/replicates_agreement.md."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -107,32 +115,53 @@ def _joint_core(nus, layout: Layout, ns, weighting, n_starts, max_steps, rtol, e
     return core, whiten, cov
 
 
-def agreement(jac, resid, whiten, cov, sizes: tuple[int, ...]):
-    """Per run: ``(Q_r, p_r, h_r)`` and per stacked scale ``z`` (see the module docstring).
+def _satterthwaite(q, b_ss):
+    """``(p, h)``: ``P[g chi2(h) > q]`` for ``q = r_S^T r_S`` with ``Cov(r_S) = b_ss``."""
+    mean = jnp.trace(b_ss)
+    var = 2.0 * jnp.sum(b_ss * b_ss)
+    g, h = var / (2.0 * mean), 2.0 * mean * mean / var
+    ok = mean > 0.0
+    return jnp.where(ok, jax.scipy.special.gammaincc(0.5 * h, 0.5 * q / g), jnp.nan), jnp.where(ok, h, 0.0)
+
+
+def agreement_scales(ns: tuple[int, ...], sizes: tuple[int, ...]) -> Array:
+    """The stacked scales the agreement statistic uses: ``eta_j = (N_r - 2^j + 1) / 2^j >= ETA_MIN``."""
+    return jnp.concatenate(
+        [
+            (n - 2.0 ** jnp.arange(1, j + 1) + 1.0) / 2.0 ** jnp.arange(1, j + 1) >= ETA_MIN
+            for n, j in zip(ns, sizes, strict=True)
+        ]
+    )
+
+
+def agreement(jac, resid, whiten, cov, sizes: tuple[int, ...], keep):
+    """``(Q_r, p_r, h_r)`` per run, ``(Q_S, p, h)`` of their sum, and ``z`` per stacked scale (see
+    the module docstring), the statistics on the scales ``keep`` only.
 
     ``jac`` = dnu/du on the stack, ``resid`` = nu_hat - nu(theta_hat), ``whiten``/``cov`` the
-    block-diagonal W and V of the fit."""
+    block-diagonal W and V of the fit. The runs' ``r`` are correlated through the fitted
+    parameters (``H`` spans all runs), so the sum's variance includes the off-diagonal blocks."""
     a = whiten @ jac
     a_pinv = pinv_columns(a)
     k = jnp.eye(jac.shape[0]) - jac @ a_pinv @ whiten  # d = K e
     cov_d = k @ cov @ k.T
     z = resid / jnp.sqrt(jnp.maximum(jnp.diagonal(cov_d), 1e-300))
-    r = whiten @ resid
-    b = whiten @ cov_d @ whiten.T  # Cov(r) = (I - H) W V W^T (I - H)
+    keep = keep.astype(resid.dtype)
+    r = whiten @ resid * keep
+    b = whiten @ cov_d @ whiten.T * keep[:, None] * keep[None, :]  # Cov(r_S), (I - H) W V W^T (I - H) on S
     q, p, h = [], [], []
     start = 0
     for size in sizes:
         sl = slice(start, start + size)
         start += size
-        b_rr = b[sl, sl]
-        mean = jnp.trace(b_rr)
-        var = 2.0 * jnp.sum(b_rr * b_rr)
-        g, hh = var / (2.0 * mean), 2.0 * mean * mean / var
         qr = jnp.sum(r[sl] ** 2)
+        pr, hr = _satterthwaite(qr, b[sl, sl])
         q.append(qr)
-        p.append(jnp.where(mean > 0.0, jax.scipy.special.gammaincc(0.5 * hh, 0.5 * qr / g), jnp.nan))
-        h.append(jnp.where(mean > 0.0, hh, 0.0))
-    return jnp.stack(q), jnp.stack(p), jnp.stack(h), z
+        p.append(pr)
+        h.append(hr)
+    q_s = jnp.sum(r**2)
+    p_s, h_s = _satterthwaite(q_s, b)
+    return jnp.stack(q), jnp.stack(p), jnp.stack(h), q_s, p_s, h_s, z
 
 
 def _boundary(layout: Layout, u, comp_wv):
@@ -159,7 +188,10 @@ class JointFit(eqx.Module):
         converged, num_steps, at_boundary: as for a single fit.
         theoretical_wv, component_wv, residual_z: the fitted WV, each component's, and the
             standardised residuals ``z``, all on the stacked scales (``run_slices``).
-        run_objective, run_p_value, run_effective_dof: ``Q_r``, its p-value and ``h_r``.
+        run_objective, run_p_value, run_effective_dof: ``Q_r``, its p-value and ``h_r`` (on the
+            agreement scales, ``eta_j >= ETA_MIN``).
+        agreement_objective, agreement_p_value, agreement_effective_dof: ``Q_S = sum_r Q_r``, the
+            agreement test's p-value and its h (the joint p-value of ``gmwm fit FILES``).
         cov, whiten: the block-diagonal V (the weighting's) and W.
     """
 
@@ -178,6 +210,9 @@ class JointFit(eqx.Module):
     run_objective: Float[Array, " R"]
     run_p_value: Float[Array, " R"]
     run_effective_dof: Float[Array, " R"]
+    agreement_objective: Float[Array, ""]
+    agreement_p_value: Float[Array, ""]
+    agreement_effective_dof: Float[Array, ""]
     submodel_objective: Float[Array, " M"]
     u: Float[Array, " p"]
     submodel_u: Float[Array, "M p"]
@@ -239,7 +274,7 @@ class JointFit(eqx.Module):
                 }
             )
         names = names or [f"run {i + 1}" for i in range(self.n_runs)]
-        pv = float(self.p_value)
+        pv, ap = float(self.p_value), float(self.agreement_p_value)
         reps = []
         for i, (name, wv) in enumerate(zip(names, self.wvs, strict=True)):
             p = float(self.run_p_value[i])
@@ -267,7 +302,12 @@ class JointFit(eqx.Module):
             "converged": bool(self.converged),
             "num_steps": int(self.num_steps),
             "components": comps,
-            "joint_p_value": pv if pv == pv else None,
+            "joint_p_value": ap if ap == ap else None,
+            "agreement": {
+                "objective": float(self.agreement_objective),
+                "effective_dof": float(self.agreement_effective_dof),
+                "eta_min": ETA_MIN,
+            },
             "replicates": reps,
         }
 
@@ -281,7 +321,8 @@ def _finish(core, whiten, cov, wvs, layout: Layout, freq, weighting: str) -> Joi
     total = jnp.sum(comp_wv, axis=0)
     jac = jax.jacfwd(lambda v: jnp.sum(layout.component_wv(v, tau), axis=0))(u)
     p_value, h = gof_p_value(core.objective[-1], jac, whiten, cov)
-    q_r, p_r, h_r, z = agreement(jac, nu_hat - total, whiten, cov, sizes)
+    keep = agreement_scales(tuple(wv.n for wv in wvs), sizes)
+    q_r, p_r, h_r, q_s, p_s, h_s, z = agreement(jac, nu_hat - total, whiten, cov, sizes, keep)
     return JointFit(
         model=NoiseModel(layout.components(u)),
         wvs=tuple(wvs),
@@ -298,6 +339,9 @@ def _finish(core, whiten, cov, wvs, layout: Layout, freq, weighting: str) -> Joi
         run_objective=q_r,
         run_p_value=p_r,
         run_effective_dof=h_r,
+        agreement_objective=q_s,
+        agreement_p_value=p_s,
+        agreement_effective_dof=h_s,
         submodel_objective=core.objective,
         u=u,
         submodel_u=core.u,
@@ -464,8 +508,9 @@ class JointBootstrap(eqx.Module):
 
     Attributes:
         intervals: the bootstrap :class:`Intervals` (``"normal"``: ``l_hat -/+ z sd*`` on the links).
-        p_value: the bootstrap goodness of fit ``(1 + #{Q*_b >= Q}) / (B + 1)``: the agreement test
-            calibrated by simulation from the pooled model, not by the Gaussian linearisation.
+        p_value: the bootstrap goodness of fit ``(1 + #{Q*_b >= Q}) / (B + 1)``.
+        agreement_p_value: ``(1 + #{Q*_{S,b} >= Q_S}) / (B + 1)``: the agreement test calibrated
+            by simulation from the pooled model, not by the Gaussian linearisation.
         run_p_value: per run, ``(1 + #{Q*_{b,r} >= Q_r}) / (B + 1)``.
         objective, run_objective: the refits' joint objectives (B) and per-run shares (B x R).
         est_links, kf_links, converged: the refits' link vectors and convergence.
@@ -474,6 +519,7 @@ class JointBootstrap(eqx.Module):
     intervals: Intervals
     p_value: Float[Array, ""]
     objective: Float[Array, " B"]
+    agreement_p_value: Float[Array, ""]
     run_p_value: Float[Array, " R"]
     run_objective: Float[Array, "B R"]
     est_links: Float[Array, "B p"]
@@ -492,7 +538,7 @@ def _joint_bootstrap_core(key, u, freq, c, layout, ns, sizes, robust, eff, weigh
 
     fits = jax.lax.map(one, nus)
     l_est, l_kf = jax.vmap(lambda v: links(layout, v, freq))(fits.u)
-    return l_est, l_kf, fits.objective, fits.run_objective, fits.converged
+    return l_est, l_kf, fits.objective, fits.run_objective, fits.agreement_objective, fits.converged
 
 
 def joint_bootstrap(
@@ -513,11 +559,22 @@ def joint_bootstrap(
     wv0 = res.wvs[0]
     c = biweight_tuning(wv0.eff) if wv0.robust else jnp.float64(jnp.inf)
     ns, sizes = tuple(w.n for w in res.wvs), tuple(w.levels for w in res.wvs)
-    l_est, l_kf, obj, q_r, conv = _joint_bootstrap_core(
+    l_est, l_kf, obj, q_r, q_s, conv = _joint_bootstrap_core(
         key, res.u, res.freq, c, layout, ns, sizes, wv0.robust, wv0.eff, res.weighting, b
     )
     l_hat_est, l_hat_kf = links(layout, res.u, res.freq)
     intervals = _bootstrap_intervals(layout, l_hat_est, l_hat_kf, l_est, l_kf, ~res.at_boundary, level, method)
     p_value = (1.0 + jnp.sum(obj >= res.objective)) / (b + 1.0)
     p_r = (1.0 + jnp.sum(q_r >= res.run_objective[None, :], axis=0)) / (b + 1.0)
-    return JointBootstrap(intervals, p_value, obj, p_r, q_r, l_est, l_kf, conv)
+    p_s = (1.0 + jnp.sum(q_s >= res.agreement_objective)) / (b + 1.0)
+    return JointBootstrap(
+        intervals=intervals,
+        p_value=p_value,
+        objective=obj,
+        agreement_p_value=p_s,
+        run_p_value=p_r,
+        run_objective=q_r,
+        est_links=l_est,
+        kf_links=l_kf,
+        converged=conv,
+    )

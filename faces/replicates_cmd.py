@@ -232,6 +232,7 @@ def run_replicates(args: argparse.Namespace) -> int:
                 "seed": args.seed,
                 "bootstrap_p_value": float(boot.p_value),
                 "converged": float(jnp.mean(boot.converged)),
+                "bootstrap_agreement_p_value": float(boot.agreement_p_value),
             },
         )
         for rep, pb in zip(obj["replicates"], boot.run_p_value.tolist(), strict=True):

@@ -52,7 +52,8 @@ def main(argv=None) -> str:
         "",
         f"`python -m validation.adis16405_replicates --model {args.model}`: {args.model} fitted jointly to the three "
         "static runs (100 Hz, 1e6 samples each; default J = 18 scales per run, diag weighting within a run, "
-        "block-diagonal across runs), channel by channel. Per run: Q_r (its share of the joint objective), h_r (its "
+        "block-diagonal across runs), channel by channel. Per run: Q_r (its share of the agreement statistic, on the "
+        "scales with eta_j >= 8: all but the 3 largest), h_r (its "
         "effective dof under the Gaussian linearisation), p_r, and the three scales with the largest standardised "
         "residual z (tau in s). Times on a shared CPU (upper bounds).",
         "",
@@ -67,7 +68,9 @@ def main(argv=None) -> str:
         unit = UNITS[ch.split("_")[0]]
         lines += [f"## {ch} ({unit})", ""]
         lines += [
-            f"Joint objective {d['objective']:.1f} on {d['dof']} dof, joint p-value {d['p_value']:.3g}; "
+            f"Joint objective {d['objective']:.1f} on {d['dof']} dof, goodness of fit p-value {d['p_value']:.3g}; "
+            f"agreement statistic Q_S = {d['agreement']['objective']:.1f} (h = {d['agreement']['effective_dof']:.1f}), "
+            f"joint agreement p-value {d['joint_p_value']:.3g}; "
             f"{'converged' if d['converged'] else 'NOT converged'}; {elapsed:.0f} s.",
             "",
             "| term | KF parameter | joint value | at boundary |",

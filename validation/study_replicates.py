@@ -50,7 +50,7 @@ def _batch(n: int, r: int, levels: int, chunk: int):
         odd = _model(BASE["sigma2"] * f_wn, BASE["gamma2"] * f_rw)
         nus = tuple(wavelet_variance((odd if i == 0 else base).simulate(ks[i], n), levels=levels).nu2 for i in range(r))
         res = fit_replicates_nu(nus, jnp.float64(FREQ), layout, ns, False, 1.0, "diag")
-        return res.p_value, res.run_p_value, res.u
+        return res.agreement_p_value, res.run_p_value, res.u, res.p_value
 
     return jax.jit(lambda ks, f_wn, f_rw: jax.lax.map(lambda k: one(k, f_wn, f_rw), ks, batch_size=chunk))
 
@@ -93,14 +93,15 @@ def main(argv=None) -> int:
     for which, factors in (("WN", args.wn), ("RW", args.rw)):
         for i, f in enumerate(float(v) for v in factors.split(",")):
             b = args.b if f == 1.0 else args.b_power
-            p, p_r, _ = simulate_pvalues(
+            p, p_r, _, p_gof = simulate_pvalues(
                 jax.random.fold_in(key, 100 * (which == "RW") + i), args.n, args.r, b, which, f, levels=args.levels
             )
             rej = float(jnp.mean(p < args.alpha))
+            rej_gof = float(jnp.mean(p_gof < args.alpha))
             run0 = float(jnp.mean(p_r[:, 0] < args.alpha))
             flag = float(jnp.mean(jnp.argmin(p_r, axis=1) == 0))
             ks = ks_distance(p) if f == 1.0 else float("nan")
-            rows.append((which, f, b, rej, run0, flag, ks))
+            rows.append((which, f, b, rej, run0, flag, ks, rej_gof))
             print(
                 f"{which} x{f:g}: reject {rej:.3f} (B = {b}, MC SE {math.sqrt(max(rej * (1 - rej), 1e-12) / b):.3f}),"
                 f" run-0 p < alpha {run0:.3f}, run 0 has the smallest p {flag:.3f}" + (f", KS {ks:.3f}" if f == 1.0 else ""),
@@ -118,11 +119,14 @@ def main(argv=None) -> int:
         f"{1.63 / math.sqrt(args.b):.3f}.",
         "",
         "| run 0 differs in | factor | B | rejection rate (joint p < alpha) | run 0's p < alpha | run 0 has the smallest p "
-        "| KS of p vs U(0,1) |",
-        "|---|---|---|---|---|---|---|",
+        "| KS of p vs U(0,1) | GOF p (all scales) < alpha |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    for which, f, b, rej, run0, flag, ks in rows:
-        lines.append(f"| {which} | {f:g} | {b} | {rej:.3f} | {run0:.3f} | {flag:.3f} | {'' if ks != ks else f'{ks:.3f}'} |")
+    for which, f, b, rej, run0, flag, ks, rej_gof in rows:
+        lines.append(
+            f"| {which} | {f:g} | {b} | {rej:.3f} | {run0:.3f} | {flag:.3f} | {'' if ks != ks else f'{ks:.3f}'} "
+            f"| {rej_gof:.3f} |"
+        )
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:

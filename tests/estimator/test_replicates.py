@@ -36,9 +36,9 @@ def test_one_replicate_is_the_single_fit():
     np.testing.assert_allclose(joint.objective, single.objective, rtol=1e-10)
     np.testing.assert_allclose(joint.p_value, single.p_value, rtol=1e-8)
     np.testing.assert_allclose(joint.cov, single.cov, rtol=1e-12)
-    # one run: its share of the objective is the objective, with the goodness of fit's law
-    np.testing.assert_allclose(joint.run_objective[0], single.objective, rtol=1e-10)
-    np.testing.assert_allclose(joint.run_p_value[0], single.p_value, rtol=1e-8)
+    # one run: the agreement statistic is that run's
+    np.testing.assert_allclose(joint.agreement_objective, joint.run_objective[0], rtol=1e-12)
+    np.testing.assert_allclose(joint.agreement_p_value, joint.run_p_value[0], rtol=1e-10)
     a, b = asymptotic_intervals(single), joint_asymptotic_intervals(joint)
     np.testing.assert_allclose(b.kf_se, a.kf_se, rtol=1e-8)
 
@@ -55,14 +55,17 @@ def test_joint_objective_is_the_sum_over_runs(joint):
         tau = 2.0 ** np.arange(1, w.levels + 1)
         d = np.asarray(w.nu2) - np.asarray(res.model.theoretical_wv(tau))
         block = np.asarray(res.cov)[start : start + w.levels, start : start + w.levels]
-        q_r = float(np.sum(d**2 / np.diag(block)))
-        np.testing.assert_allclose(res.run_objective[i], q_r, rtol=1e-9)
-        q += q_r
+        terms = d**2 / np.diag(block)
+        q += float(np.sum(terms))
+        # the agreement statistic: the scales with eta_j = (N - 2^j + 1) / 2^j >= 8 only
+        keep = (w.n - tau + 1) / tau >= 8
+        assert keep.sum() == w.levels - 2
+        np.testing.assert_allclose(res.run_objective[i], np.sum(terms[keep]), rtol=1e-9)
         # off-diagonal blocks are zero: the recordings are independent
         assert np.all(np.asarray(res.cov)[start : start + w.levels, start + w.levels :] == 0.0)
         start += w.levels
     np.testing.assert_allclose(res.objective, q, rtol=1e-9)
-    np.testing.assert_allclose(jnp.sum(res.run_objective), q, rtol=1e-9)
+    np.testing.assert_allclose(jnp.sum(res.run_objective), res.agreement_objective, rtol=1e-12)
     # the weighting's V_r is the model covariance for N_r samples (not a pooled N)
     blk = np.asarray(res.cov)[:10, :10]
     assert blk[0, 0] > np.asarray(res.cov)[19, 19]  # run 1 (N = 4096) is noisier than run 3 (N = 8192)
@@ -82,14 +85,14 @@ def test_the_joint_fit_is_more_precise_than_each_run(joint):
 def test_a_run_with_doubled_white_noise_is_named():
     odd = NoiseModel((WhiteNoise(2.0), RandomWalk(1e-5)))
     res = fit_replicates(_runs(5, (2**12, 2**11, 2**13), odd=odd), "WN+RW", FREQ, names=["a.csv", "b.csv", "c.csv"])
-    assert float(res.p_value) < 1e-6
+    assert float(res.p_value) < 1e-6 and float(res.agreement_p_value) < 1e-6
     assert int(jnp.argmin(res.run_p_value)) == 0 and float(res.run_p_value[0]) < 1e-6
     d = res.to_dict(["a.csv", "b.csv", "c.csv"])
     worst = d["replicates"][0]["worst_scales"]
     assert d["replicates"][0]["file"] == "a.csv" and d["replicates"][0]["n"] == 2**12
     # WN dominates the small scales: that is where run a departs, upwards
     assert worst[0]["tau"] <= 4 / FREQ and worst[0]["z"] > 5
-    assert d["joint_p_value"] == d["p_value"]
+    assert d["joint_p_value"] == float(res.agreement_p_value)
 
 
 def test_errors_name_the_replicate():
@@ -112,7 +115,7 @@ def test_agreement_null_is_calibrated():
     from validation.study_replicates import ks_distance, simulate_pvalues
 
     b = 200
-    p, p_r, _ = simulate_pvalues(jax.random.key(7), 2**12, 3, b)
+    p, p_r, _, _ = simulate_pvalues(jax.random.key(7), 2**12, 3, b)
     crit = 1.63 / np.sqrt(b)
     assert ks_distance(p) < crit
     for r in range(3):
@@ -121,12 +124,19 @@ def test_agreement_null_is_calibrated():
 
 
 @pytest.mark.slow
-def test_joint_bootstrap_matches_the_sandwich(joint):
-    """The pooled-model bootstrap's SE (B = 100) agrees with the sandwich within its own MC error
-    (the SE of an SD from B normal draws is about SD / sqrt(2 B): 7%; 25% allows for the
-    asymptotics at N = 2^11..2^13)."""
-    _, res = joint
-    boot = joint_bootstrap(res, 0, 100)
+def test_joint_bootstrap_matches_the_sandwich():
+    """With both terms well identified (RW gamma2 = 1e-3: RW dominates from tau ~ 2^7 on), the
+    pooled-model bootstrap's SE (B = 100) agrees with the sandwich within its MC error (the SE of an
+    SD from B draws is about SD / sqrt(2 B) = 7%; 25% allows for the asymptotics at N = 2^11..2^13).
+    The per-run bootstrap p-values are proper: in [1 / (B + 1), 1]."""
+    strong = NoiseModel((WhiteNoise(1.0), RandomWalk(1e-3)))
+    ks = jax.random.split(jax.random.key(9), 3)
+    xs = [strong.simulate(k, n) for k, n in zip(ks, (2**12, 2**11, 2**13), strict=True)]
+    res = fit_replicates(xs, "WN+RW", FREQ)
+    b = 100
+    boot = joint_bootstrap(res, 0, b)
     asym = joint_asymptotic_intervals(res)
     np.testing.assert_allclose(boot.intervals.kf_se, asym.kf_se, rtol=0.25)
     assert float(jnp.mean(boot.converged)) > 0.95
+    assert boot.run_p_value.shape == (3,) and boot.run_objective.shape == (b, 3)
+    assert np.all((np.asarray(boot.run_p_value) >= 1 / (b + 1)) & (np.asarray(boot.run_p_value) <= 1.0))

@@ -45,7 +45,8 @@ def test_replicates_json_text_and_plot(tmp_path, capsys):
     assert [r["file"] for r in out["replicates"]] == [str(f) for f in files]
     assert [r["n"] for r in out["replicates"]] == [2048, 4096, 2048]
     assert out["levels"] == 10 + 11 + 10 and out["dof"] == 31 - 2
-    assert out["joint_p_value"] == out["p_value"] and 0.0 < out["p_value"] < 1.0
+    assert 0.0 < out["joint_p_value"] < 1.0 and 0.0 < out["p_value"] < 1.0
+    assert out["agreement"]["eta_min"] == 8.0
     for r in out["replicates"]:
         assert 0.0 < r["p_value"] < 1.0 and len(r["worst_scales"]) == 3
         assert abs(r["worst_scales"][0]["z"]) >= abs(r["worst_scales"][1]["z"])
