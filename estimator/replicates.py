@@ -27,11 +27,13 @@ block-diagonal, so ``Q_r = d_r^T Omega_r d_r`` with ``d_r = nu_hat_r - nu_r(thet
     E[Q_r] = tr(B_rr),     Var[Q_r] = 2 |B_rr|_F^2,
 
 and is referred to Satterthwaite's ``g_r chi-square(h_r)``: a run whose WV departs from the
-pooled model more than noise explains gets a small ``p_r``. The joint statistic is ``Q_S = sum_r
-Q_r`` with the same law from the whole of ``B`` (the runs' residuals are correlated through the
-common fit). Both use the scales with ``eta_j >= ETA_MIN`` only (see ``ETA_MIN``); the goodness of
-fit ``p_value`` uses all, as a single fit's. :func:`joint_bootstrap` calibrates the same statistics
-by simulation instead. Per scale, ``d = K e`` with
+pooled model more than noise explains gets a small ``p_r``. The joint test is Bonferroni's over
+the runs, ``p = min(1, R min_r p_r)``: it holds its level whenever the per-run laws do, and keeps
+the power of the one run that departs. (The sum ``Q_S = sum_r Q_r``, with the same law from the
+whole of ``B``, the runs being correlated through the common fit, is reported too; at N = 2^18 its
+Gaussian law proved anti-conservative, see ``ETA_MIN``.) All use the scales with
+``eta_j >= ETA_MIN`` only; the goodness of fit ``p_value`` uses all, as a single fit's.
+:func:`joint_bootstrap` calibrates ``Q_S`` and the ``Q_r`` by simulation instead. Per scale, ``d = K e`` with
 ``K = I - G (W G)^+ W``, and ``z_{r,j} = d_{r,j} / sd(d_{r,j})`` (``Cov(d) = K V K^T``) names the
 scales where a run disagrees (``worst_scales``: the largest ``|z|``).
 
@@ -76,8 +78,9 @@ N_WORST = 3
 ETA_MIN = 8.0
 """The agreement statistic uses the scales with ``eta_j = M_j / 2^j >= ETA_MIN`` only (by default all
 but the 3 largest of each run). At the largest scales nu_hat is a chi-square on 1-7 degrees of
-freedom, far from the Gaussian of the linearisation: measured at N = 2^18, R = 3 (WN+RW), the test on
-all scales rejected 19.5% of agreeing runs at the 5% level (B = 200); see results/replicates_agreement.md."""
+freedom, far from the Gaussian of the linearisation. Measured at N = 2^18, R = 3 (WN+RW, B = 200 agreeing
+sets of runs, 5% level): the Satterthwaite test of the sum on all scales rejected 19.5%, on these scales 14.0%,
+while one run's p_r on these scales rejected 7.0% (results/replicates_agreement.md)."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -160,8 +163,10 @@ def agreement(jac, resid, whiten, cov, sizes: tuple[int, ...], keep):
         p.append(pr)
         h.append(hr)
     q_s = jnp.sum(r**2)
-    p_s, h_s = _satterthwaite(q_s, b)
-    return jnp.stack(q), jnp.stack(p), jnp.stack(h), q_s, p_s, h_s, z
+    p_sum, h_s = _satterthwaite(q_s, b)
+    p = jnp.stack(p)
+    p_s = jnp.minimum(1.0, len(sizes) * jnp.min(p))  # Bonferroni over the runs (see ETA_MIN)
+    return jnp.stack(q), p, jnp.stack(h), q_s, p_s, h_s, z, p_sum
 
 
 def _boundary(layout: Layout, u, comp_wv):
@@ -190,8 +195,10 @@ class JointFit(eqx.Module):
             standardised residuals ``z``, all on the stacked scales (``run_slices``).
         run_objective, run_p_value, run_effective_dof: ``Q_r``, its p-value and ``h_r`` (on the
             agreement scales, ``eta_j >= ETA_MIN``).
-        agreement_objective, agreement_p_value, agreement_effective_dof: ``Q_S = sum_r Q_r``, the
-            agreement test's p-value and its h (the joint p-value of ``gmwm fit FILES``).
+        agreement_p_value: the agreement test's p-value, ``min(1, R min_r p_r)`` (Bonferroni over the
+            runs; the joint p-value of ``gmwm fit FILES``).
+        agreement_objective, agreement_effective_dof, agreement_sum_p_value: ``Q_S = sum_r Q_r``, its
+            h and its Satterthwaite p-value (anti-conservative at large N: see ``ETA_MIN``).
         cov, whiten: the block-diagonal V (the weighting's) and W.
     """
 
@@ -213,6 +220,7 @@ class JointFit(eqx.Module):
     agreement_objective: Float[Array, ""]
     agreement_p_value: Float[Array, ""]
     agreement_effective_dof: Float[Array, ""]
+    agreement_sum_p_value: Float[Array, ""]
     submodel_objective: Float[Array, " M"]
     u: Float[Array, " p"]
     submodel_u: Float[Array, "M p"]
@@ -304,6 +312,8 @@ class JointFit(eqx.Module):
             "components": comps,
             "joint_p_value": ap if ap == ap else None,
             "agreement": {
+                "method": "bonferroni over runs",
+                "sum_p_value": float(self.agreement_sum_p_value),
                 "objective": float(self.agreement_objective),
                 "effective_dof": float(self.agreement_effective_dof),
                 "eta_min": ETA_MIN,
@@ -322,7 +332,7 @@ def _finish(core, whiten, cov, wvs, layout: Layout, freq, weighting: str) -> Joi
     jac = jax.jacfwd(lambda v: jnp.sum(layout.component_wv(v, tau), axis=0))(u)
     p_value, h = gof_p_value(core.objective[-1], jac, whiten, cov)
     keep = agreement_scales(tuple(wv.n for wv in wvs), sizes)
-    q_r, p_r, h_r, q_s, p_s, h_s, z = agreement(jac, nu_hat - total, whiten, cov, sizes, keep)
+    q_r, p_r, h_r, q_s, p_s, h_s, z, p_sum = agreement(jac, nu_hat - total, whiten, cov, sizes, keep)
     return JointFit(
         model=NoiseModel(layout.components(u)),
         wvs=tuple(wvs),
@@ -342,6 +352,7 @@ def _finish(core, whiten, cov, wvs, layout: Layout, freq, weighting: str) -> Joi
         agreement_objective=q_s,
         agreement_p_value=p_s,
         agreement_effective_dof=h_s,
+        agreement_sum_p_value=p_sum,
         submodel_objective=core.objective,
         u=u,
         submodel_u=core.u,

@@ -3,7 +3,7 @@
 ``R`` runs of ``N`` samples each are simulated, run 0 possibly from a different model (its WN
 variance or its RW gamma2 multiplied by ``factor``), the others from the base model; the pooled
 model is fitted jointly (one vmapped, compiled batch of ``B`` joint fits) and the test rejects at
-level ``alpha`` when the joint p-value is below it. At ``factor = 1`` the rejection rate is the
+level ``alpha`` when the joint p-value (Bonferroni over the runs' p_r) is below it. At ``factor = 1`` the rejection rate is the
 size (its Monte Carlo SE is ``sqrt(alpha (1 - alpha) / B)``); elsewhere it is the power.
 
     python -m validation.study_replicates [--n 262144] [--b 200] [--out results/replicates_agreement.md]
@@ -50,7 +50,7 @@ def _batch(n: int, r: int, levels: int, chunk: int):
         odd = _model(BASE["sigma2"] * f_wn, BASE["gamma2"] * f_rw)
         nus = tuple(wavelet_variance((odd if i == 0 else base).simulate(ks[i], n), levels=levels).nu2 for i in range(r))
         res = fit_replicates_nu(nus, jnp.float64(FREQ), layout, ns, False, 1.0, "diag")
-        return res.agreement_p_value, res.run_p_value, res.u, res.p_value
+        return res.agreement_p_value, res.run_p_value, res.u, res.p_value, res.agreement_sum_p_value
 
     return jax.jit(lambda ks, f_wn, f_rw: jax.lax.map(lambda k: one(k, f_wn, f_rw), ks, batch_size=chunk))
 
@@ -93,15 +93,16 @@ def main(argv=None) -> int:
     for which, factors in (("WN", args.wn), ("RW", args.rw)):
         for i, f in enumerate(float(v) for v in factors.split(",")):
             b = args.b if f == 1.0 else args.b_power
-            p, p_r, _, p_gof = simulate_pvalues(
+            p, p_r, _, p_gof, p_sum = simulate_pvalues(
                 jax.random.fold_in(key, 100 * (which == "RW") + i), args.n, args.r, b, which, f, levels=args.levels
             )
             rej = float(jnp.mean(p < args.alpha))
             rej_gof = float(jnp.mean(p_gof < args.alpha))
+            rej_sum = float(jnp.mean(p_sum < args.alpha))
             run0 = float(jnp.mean(p_r[:, 0] < args.alpha))
             flag = float(jnp.mean(jnp.argmin(p_r, axis=1) == 0))
             ks = ks_distance(p) if f == 1.0 else float("nan")
-            rows.append((which, f, b, rej, run0, flag, ks, rej_gof))
+            rows.append((which, f, b, rej, run0, flag, ks, rej_gof, rej_sum))
             print(
                 f"{which} x{f:g}: reject {rej:.3f} (B = {b}, MC SE {math.sqrt(max(rej * (1 - rej), 1e-12) / b):.3f}),"
                 f" run-0 p < alpha {run0:.3f}, run 0 has the smallest p {flag:.3f}" + (f", KS {ks:.3f}" if f == 1.0 else ""),
@@ -114,18 +115,18 @@ def main(argv=None) -> int:
         f"`python -m validation.study_replicates --n {args.n} --r {args.r} --b {args.b} --b-power {args.b_power}` "
         f"({elapsed:.0f} s on a shared CPU, an upper bound). WN+RW (sigma2 = 1, gamma2 = 1e-6 ◇^2, 100 Hz); "
         "R runs of N samples each, run 0 with its WN variance or RW gamma2 times the factor; joint fit, diag weighting; "
-        "test = the joint p-value "
-        f"(Satterthwaite) < alpha = {args.alpha}. Size MC SE = {se:.4f}; KS 1% critical value "
+        "test = the joint p-value min(1, R min_r p_r) "
+        f"(p_r: Satterthwaite, scales with eta >= 8) < alpha = {args.alpha}. Size MC SE = {se:.4f}; KS 1% critical value "
         f"{1.63 / math.sqrt(args.b):.3f}.",
         "",
-        "| run 0 differs in | factor | B | rejection rate (joint p < alpha) | run 0's p < alpha | run 0 has the smallest p "
-        "| KS of p vs U(0,1) | GOF p (all scales) < alpha |",
-        "|---|---|---|---|---|---|---|---|",
+        "| run 0 differs in | factor | B | rejection rate (Bonferroni joint p < alpha) | run 0's p < alpha | run 0 has the smallest p "
+        "| KS of p vs U(0,1) | GOF p (all scales) < alpha | Satterthwaite p of sum Q_r < alpha |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
-    for which, f, b, rej, run0, flag, ks, rej_gof in rows:
+    for which, f, b, rej, run0, flag, ks, rej_gof, rej_sum in rows:
         lines.append(
             f"| {which} | {f:g} | {b} | {rej:.3f} | {run0:.3f} | {flag:.3f} | {'' if ks != ks else f'{ks:.3f}'} "
-            f"| {rej_gof:.3f} |"
+            f"| {rej_gof:.3f} | {rej_sum:.3f} |"
         )
     text = "\n".join(lines) + "\n"
     print(text)

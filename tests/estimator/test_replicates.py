@@ -115,7 +115,7 @@ def test_agreement_null_is_calibrated():
     from validation.study_replicates import ks_distance, simulate_pvalues
 
     b = 200
-    p, p_r, _, _ = simulate_pvalues(jax.random.key(7), 2**12, 3, b)
+    p, p_r, _, _, _ = simulate_pvalues(jax.random.key(7), 2**12, 3, b)
     crit = 1.63 / np.sqrt(b)
     assert ks_distance(p) < crit
     for r in range(3):
