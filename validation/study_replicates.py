@@ -3,8 +3,8 @@
 ``R`` runs of ``N`` samples each are simulated, run 0 possibly from a different model (its WN
 variance or its RW gamma2 multiplied by ``factor``), the others from the base model; the pooled
 model is fitted jointly (one vmapped, compiled batch of ``B`` joint fits) and the test rejects at
-level ``alpha`` when the joint p-value (Bonferroni over the runs' p_r) is below it. At ``factor = 1`` the rejection rate is the
-size (its Monte Carlo SE is ``sqrt(alpha (1 - alpha) / B)``); elsewhere it is the power.
+level ``alpha`` when the joint p-value (Bonferroni over the runs' p_r) is below it. At
+``factor = 1`` the rejection rate is the size (its Monte Carlo SE is ``sqrt(alpha (1 - alpha) / B)``); elsewhere it is the power.
 
     python -m validation.study_replicates [--n 262144] [--b 200] [--out results/replicates_agreement.md]
 
@@ -119,7 +119,8 @@ def main(argv=None) -> int:
         f"(p_r: Satterthwaite, scales with eta >= 8) < alpha = {args.alpha}. Size MC SE = {se:.4f}; KS 1% critical value "
         f"{1.63 / math.sqrt(args.b):.3f}.",
         "",
-        "| run 0 differs in | factor | B | rejection rate (Bonferroni joint p < alpha) | run 0's p < alpha | run 0 has the smallest p "
+        "| run 0 differs in | factor | B | rejection rate (Bonferroni joint p < alpha) | run 0's p < alpha "
+        "| run 0 has the smallest p "
         "| KS of p vs U(0,1) | GOF p (all scales) < alpha | Satterthwaite p of sum Q_r < alpha |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
