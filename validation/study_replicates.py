@@ -4,7 +4,8 @@
 variance or its RW gamma2 multiplied by ``factor``), the others from the base model; the pooled
 model is fitted jointly (one vmapped, compiled batch of ``B`` joint fits) and the test rejects at
 level ``alpha`` when the joint p-value (Bonferroni over the runs' p_r) is below it. At
-``factor = 1`` the rejection rate is the size (its Monte Carlo SE is ``sqrt(alpha (1 - alpha) / B)``); elsewhere it is the power.
+``factor = 1`` the rejection rate is the size (its Monte Carlo SE is ``sqrt(alpha (1 - alpha) / B)``);
+elsewhere it is the power.
 
     python -m validation.study_replicates [--n 262144] [--b 200] [--out results/replicates_agreement.md]
 
