@@ -47,7 +47,7 @@ def test_joint_objective_is_the_sum_over_runs(joint):
     """Brute force: each run's own scales, a block-diagonal V, Q = sum_r sum_j d_rj^2 / V_r,jj."""
     xs, res = joint
     sizes = [w.levels for w in res.wvs]
-    assert sizes == [10, 9, 11]  # each run its own default J = floor(log2 N) - 1
+    assert sizes == [11, 10, 12]  # each run its own default J = floor(log2 N) - 1
     assert res.dof == sum(sizes) - 2
     q = 0.0
     start = 0
@@ -59,7 +59,7 @@ def test_joint_objective_is_the_sum_over_runs(joint):
         q += float(np.sum(terms))
         # the agreement statistic: the scales with eta_j = (N - 2^j + 1) / 2^j >= 8 only
         keep = (w.n - tau + 1) / tau >= 8
-        assert keep.sum() == w.levels - 2
+        assert keep.sum() == w.levels - 3
         np.testing.assert_allclose(res.run_objective[i], np.sum(terms[keep]), rtol=1e-9)
         # off-diagonal blocks are zero: the recordings are independent
         assert np.all(np.asarray(res.cov)[start : start + w.levels, start + w.levels :] == 0.0)
@@ -67,8 +67,7 @@ def test_joint_objective_is_the_sum_over_runs(joint):
     np.testing.assert_allclose(res.objective, q, rtol=1e-9)
     np.testing.assert_allclose(jnp.sum(res.run_objective), res.agreement_objective, rtol=1e-12)
     # the weighting's V_r is the model covariance for N_r samples (not a pooled N)
-    blk = np.asarray(res.cov)[:10, :10]
-    assert blk[0, 0] > np.asarray(res.cov)[19, 19]  # run 1 (N = 4096) is noisier than run 3 (N = 8192)
+    assert np.asarray(res.cov)[0, 0] > np.asarray(res.cov)[21, 21]  # run 1 (N = 4096) is noisier than run 3 (N = 8192)
     assert res.converged
     assert 0.0 < float(res.p_value) < 1.0 and np.all((res.run_p_value > 0) & (res.run_p_value < 1))
 
