@@ -29,7 +29,10 @@ block-diagonal, so ``Q_r = d_r^T Omega_r d_r`` with ``d_r = nu_hat_r - nu_r(thet
 and is referred to Satterthwaite's ``g_r chi-square(h_r)``: a run whose WV departs from the
 pooled model more than noise explains gets a small ``p_r``. The joint test is Bonferroni's over
 the runs, ``p = min(1, R min_r p_r)``: it holds its level whenever the per-run laws do, and keeps
-the power of the one run that departs. (The sum ``Q_S = sum_r Q_r``, with the same law from the
+the power of the one run that departs. Measured, the per-run laws do not hold in the tail at large N
+(see ``ETA_MIN``: size 14% at 5% for N = 2^18): treat a joint p-value near the level as
+inconclusive, or calibrate it with :func:`joint_bootstrap`.
+(The sum ``Q_S = sum_r Q_r``, with the same law from the
 whole of ``B``, the runs being correlated through the common fit, is reported too; at N = 2^18 its
 Gaussian law proved anti-conservative, see ``ETA_MIN``.) All use the scales with
 ``eta_j >= ETA_MIN`` only; the goodness of fit ``p_value`` uses all, as a single fit's.
@@ -79,8 +82,10 @@ ETA_MIN = 8.0
 """The agreement statistic uses the scales with ``eta_j = M_j / 2^j >= ETA_MIN`` only (by default all
 but the 3 largest of each run). At the largest scales nu_hat is a chi-square on 1-7 degrees of
 freedom, far from the Gaussian of the linearisation. Measured at N = 2^18, R = 3 (WN+RW, B = 200 agreeing
-sets of runs, 5% level): the Satterthwaite test of the sum on all scales rejected 19.5%, on these scales 14.0%,
-while one run's p_r on these scales rejected 7.0% (results/replicates_agreement.md)."""
+sets of runs, 5% level): the Satterthwaite test of the sum on all scales rejected 19.5%, on these scales 14.0%;
+one run's p_r on these scales rejected 7.0%, but its lower tail is heavier still: Bonferroni's joint test
+(p_r < 1.67%) rejected 14.0% too. The asymptotic p-values are therefore anti-conservative at large N; the
+calibrated alternative is :func:`joint_bootstrap`'s ``agreement_p_value`` (results/replicates_agreement.md)."""
 
 
 # ---------------------------------------------------------------------------------------------
