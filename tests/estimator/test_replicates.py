@@ -108,15 +108,16 @@ def test_errors_name_the_replicate():
 
 @pytest.mark.slow
 def test_agreement_null_is_calibrated():
-    """Monte Carlo: B = 200 sets of 3 runs (N = 2^12) from one model. The joint p-values and each
-    run's are uniform: KS distance below its 1% critical value 1.63 / sqrt(B); the 5% rejection
-    rate within 3 MC SE (sqrt(0.05 0.95 / 200) = 0.015)."""
+    """Monte Carlo: B = 200 sets of 3 runs (N = 2^12) from one model. Each run's p_r and the
+    Satterthwaite p of the sum are uniform: KS distance below its 1% critical value 1.63 / sqrt(B);
+    the Bonferroni joint test (whose p has an atom at 1: no KS) rejects 5% within 3 MC SE
+    (sqrt(0.05 0.95 / 200) = 0.0154). At N = 2^18 the same checks fail (results/replicates_agreement.md)."""
     from validation.study_replicates import ks_distance, simulate_pvalues
 
     b = 200
-    p, p_r, _, _, _ = simulate_pvalues(jax.random.key(7), 2**12, 3, b)
+    p, p_r, _, _, p_sum = simulate_pvalues(jax.random.key(7), 2**12, 3, b)
     crit = 1.63 / np.sqrt(b)
-    assert ks_distance(p) < crit
+    assert ks_distance(p_sum) < crit
     for r in range(3):
         assert ks_distance(p_r[:, r]) < crit
     assert abs(float(jnp.mean(p < 0.05)) - 0.05) < 3 * 0.0154
