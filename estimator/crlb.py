@@ -57,8 +57,6 @@ from sim.imu_models import NoiseModel, check_freq
 
 from .layout import Layout, layout_of
 
-jax.config.update("jax_enable_x64", True)
-
 NOT_IDENTIFIABLE_REL_SD = 0.5
 """A KF parameter whose CRLB relative SD exceeds this cannot be recovered at that length."""
 CHUNK = 1 << 15

@@ -173,7 +173,7 @@ class Intervals(eqx.Module):
         return out
 
 
-def _intervals(layout, l_est, se_est, l_kf, se_kf, valid, level, method, lo_hi=None) -> Intervals:
+def make_intervals(layout, l_est, se_est, l_kf, se_kf, valid, level, method, lo_hi=None) -> Intervals:
     """Map ``l -/+ z se`` (or given link-scale bounds ``lo_hi``) back to the parameters."""
     z = jax.scipy.special.ndtri(0.5 + 0.5 * level)
     if lo_hi is None:
@@ -275,7 +275,7 @@ def _asymptotic_core(u, nu_hat, tau, pilot_cov, at_boundary, freq, layout, weigh
     whiten = whitening(pilot_cov, weighting)
     cov = model_covariance(layout, u, mask, nu_hat, n, eff)
     l_est, se_est, l_kf, se_kf = asymptotic_links(layout, u, mask, tau, whiten, cov, freq)
-    return _intervals(layout, l_est, se_est, l_kf, se_kf, ~at_boundary, level, "asymptotic")
+    return make_intervals(layout, l_est, se_est, l_kf, se_kf, ~at_boundary, level, "asymptotic")
 
 
 def asymptotic_intervals(res: GMWMFit, level: float = 0.95) -> Intervals:
@@ -404,7 +404,7 @@ def bootstrap_intervals(layout, l_hat_est, l_hat_kf, l_est, l_kf, valid, level, 
         bounds = (lo_e, hi_e, lo_k, hi_k)
     else:  # basic: the law of l* - l_hat stands for that of l_hat - l_true
         bounds = (2 * l_hat_est - hi_e, 2 * l_hat_est - lo_e, 2 * l_hat_kf - hi_k, 2 * l_hat_kf - lo_k)
-    return _intervals(layout, l_hat_est, sd_e, l_hat_kf, sd_k, valid, level, f"bootstrap-{method}", bounds)
+    return make_intervals(layout, l_hat_est, sd_e, l_hat_kf, sd_k, valid, level, f"bootstrap-{method}", bounds)
 
 
 def bootstrap(

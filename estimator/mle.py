@@ -57,8 +57,6 @@ from .crlb import difference_autocov, whittle_information
 from .gmwm import fit, fit_many
 from .layout import Layout, layout_of
 
-jax.config.update("jax_enable_x64", True)
-
 AMPLITUDE_FLOOR = 1e-12
 """A component's log-amplitude may not fall below that of ``AMPLITUDE_FLOOR`` times the series'
 difference variance (the likelihood is flat there; the component is then at its boundary)."""

@@ -220,7 +220,11 @@ def check_simulation(out: Path, imu, freq, duration, n, formats: str, clean: boo
 
 
 def _check_recording_args(args: argparse.Namespace, argv: list[str]) -> None:
-    check_input_file(args.file)
+    files = args.file if isinstance(args.file, list) else [args.file]  # gmwm fit takes replicates
+    for f in files:
+        check_input_file(f)
+    if isinstance(args.file, list) and len(args.file) == 1:
+        args.file = args.file[0]  # one file: today's single fit
     freq = getattr(args, "freq", None)
     if freq is not None and not (math.isfinite(freq) and freq > 0):
         raise ValueError(f"--freq must be a finite frequency > 0 Hz, got {freq!r}")

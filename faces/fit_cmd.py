@@ -24,8 +24,8 @@ def enable_compile_cache() -> None:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("fit", help="GMWM fit of a noise model to one column of a CSV/text file")
-    add_input_arguments(p)
+    p = sub.add_parser("fit", help="GMWM fit of a noise model to one column of a CSV/text file (or of several, jointly)")
+    add_input_arguments(p, many=True)
     p.add_argument("--freq", type=float, required=True, help="sampling frequency in Hz")
     p.add_argument("--model", required=True, help="e.g. WN+GM+RW (the registered processes: WN, QN, GM, RW, DR, ...; "
                                                     "GM may repeat; a bad term lists them all)")
@@ -103,6 +103,12 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--method mle takes none of --ci, --robust, --plot (they apply to the GMWM fit)")
     if args.ci == "bootstrap" and n_boot < 2:
         raise ValueError(f"--B must be an integer >= 2 (bootstrap replications), got {n_boot}")
+    if isinstance(args.file, list) and len(args.file) > 1:  # replicates: one model for several recordings
+        from faces.replicates_cmd import run_replicates
+
+        return run_replicates(args)
+    if isinstance(args.file, list):
+        args.file = args.file[0]
     from faces.progress import Stages
 
     bar = Stages("gmwm fit", 3 + (args.ci is not None))

@@ -15,9 +15,13 @@ from sim.files import save_figure, write_atomic  # noqa: F401  (write_atomic re-
 SEPARATORS = {"comma": ",", "semicolon": ";", "tab": "\t", "whitespace": None}
 
 
-def add_input_arguments(p) -> None:
-    """The recording arguments every file subcommand takes: FILE, --column, --sep, --no-header."""
-    p.add_argument("file")
+def add_input_arguments(p, many: bool = False) -> None:
+    """The recording arguments every file subcommand takes: FILE, --column, --sep, --no-header
+    (``many``: one or more FILEs, replicates of one sensor, as a list)."""
+    if many:
+        p.add_argument("file", nargs="+", help="one recording, or several recordings (replicates) fitted jointly")
+    else:
+        p.add_argument("file")
     p.add_argument("--column", default=None,
                    help="header name or 0-based index (default: the only column, else the first that is not a "
                         "time stamp: t, time, timestamp or a constant step)")

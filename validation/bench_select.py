@@ -25,8 +25,6 @@ from estimator.wavelet_variance import wavelet_variance
 from sim.imu_models import NoiseModel
 from validation.files import emit
 
-jax.config.update("jax_enable_x64", True)
-
 TRUTH = ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-4, "tau": 30.0}, {"sqrt_q": 1e-4}], 100.0)
 
 

@@ -16,7 +16,7 @@ import sys
 import jax
 import jax.numpy as jnp
 
-jax.config.update("jax_enable_x64", True)
+import sim.imu_models  # noqa: F401  (switches float64 on, in this tree and in older ones)
 
 IV = ("est", "est_low", "est_high", "est_se", "kf", "kf_low", "kf_high", "kf_se")
 

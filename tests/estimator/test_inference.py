@@ -9,7 +9,6 @@ import pytest
 
 from estimator.gmwm import fit, fit_many
 from estimator.inference import (
-    _intervals,
     asymptotic_intervals,
     bootstrap,
     link_names,
@@ -18,6 +17,7 @@ from estimator.inference import (
     sandwich,
     simulate_wv,
 )
+from estimator.inference import make_intervals as _intervals
 from estimator.layout import layout_of
 from sim.imu_models import GaussMarkov, NoiseModel, QuantizationNoise
 
