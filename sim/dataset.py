@@ -21,6 +21,7 @@ import jax
 import numpy as np
 from tqdm.auto import tqdm
 
+from .chain import draw_chain
 from .files import open_atomic, write_atomic
 from .imu_spec import CHANNELS, IMUSpec, load_spec
 from .noise import draw_noise
@@ -76,6 +77,21 @@ def _write_npz(path: Path, t: np.ndarray, data: np.ndarray, clean: np.ndarray | 
         np.savez(fh, **arrays)
 
 
+def check_chains(spec: IMUSpec, freq: float, signals) -> bool:
+    """Whether any channel has a signal chain; checks each chain's decimation at ``freq`` and its
+    range against the true signal's largest value, before any noise is drawn."""
+    chained = False
+    for c, ch in enumerate(CHANNELS):
+        chain = spec.channel(ch).chain
+        if chain is None:
+            continue
+        chained = True
+        chain.decimation(freq)
+        scale = float(np.max(np.abs(np.asarray(signals.values)[..., c])))
+        chain.check_signal(scale, f"IMU {spec.name!r} {ch}")
+    return chained
+
+
 def generate(
     out_dir: str | Path,
     *,
@@ -111,10 +127,16 @@ def generate(
     key = jax.random.key(seed)
     signals = true_signals(scene, freq, n, key=jax.random.fold_in(key, 1_000_003), progress=progress)
     t = np.arange(n, dtype=np.float64) / freq
+    chained = check_chains(spec, freq, signals)
+    clipped = {}
     files = []
     for i, name in enumerate(signals.imus):
         true = signals.of(i)
-        data = np.asarray(draw_noise(spec, freq, n, key, imu=i, signal=signals.values[i])).T
+        if chained:
+            out, clipped[name] = draw_chain(spec, freq, n, key, imu=i, signal=signals.values[i])
+            data = np.asarray(out).T
+        else:
+            data = np.asarray(draw_noise(spec, freq, n, key, imu=i, signal=signals.values[i])).T
         keep = true if clean else None
         if "csv" in formats:
             _write_csv(out_dir / f"{name}.csv", t, data, keep, progress)
@@ -146,5 +168,8 @@ def generate(
         "files": files,
         "versions": versions(),
     }
+    for c, ch in enumerate(CHANNELS):
+        if chained and spec.channel(ch).chain is not None:
+            truth["channels"][ch]["chain"]["clipped"] = {imu_name: clipped[imu_name][c] for imu_name in signals.imus}
     write_atomic(out_dir / "truth.json", json.dumps(truth, indent=2) + "\n")
     return truth

@@ -14,6 +14,10 @@ axis. Terms carry the KF parameters of the GMWM application (SI units): WN ``sqr
 [unit/sqrt(Hz)], RW ``sqrt_q`` [unit/sqrt(s)], GM ``sqrt_q`` [unit/sqrt(s)] and ``tau`` [s],
 DR ``omega`` [unit/s], QN ``Q`` [unit]; any other key of a term (``source``, ``datasheet``,
 ``note``) is documentation. A channel with no terms is noise-free.
+
+A sensor block may carry a ``chain`` (internal rate, filter, LSB, range; see :mod:`sim.chain`):
+its noise is then drawn at the internal rate and passed through the chain. Without one, nothing
+changes (today's exact path).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from .chain import Chain, parse_chain
 from .files import read_config
 from .imu_models import PROCESSES, NoiseModel
 
@@ -42,6 +47,8 @@ class ChannelSpec:
     channel: str
     unit: str
     terms: tuple[tuple[str, dict[str, float]], ...]
+    chain: Chain | None = None
+    """The signal chain (:mod:`sim.chain`), or None: the noise is sampled at the output rate."""
 
     @property
     def model(self) -> str:
@@ -95,7 +102,18 @@ class IMUSpec:
                 if model is not None
                 else [],
             }
+            if c.chain is not None:
+                out[c.channel] |= _chain_truth(c, freq)
         return out
+
+
+def _chain_truth(c: ChannelSpec, freq: float) -> dict:
+    """The chain and the discrete parameters actually drawn, at the internal rate."""
+    model = c.noise_model(c.chain.internal_freq)
+    discrete = [] if model is None else [
+        {"kind": comp.kind, **{k: float(v) for k, v in comp.params.items()}} for comp in model.components
+    ]
+    return {"chain": c.chain.to_dict(freq), "discrete_internal": discrete}
 
 
 def _number(value, where: str) -> float:
@@ -160,7 +178,11 @@ def spec_from_dict(raw: Mapping, origin: str = "<dict>") -> IMUSpec:
         unit = block.get("unit", UNITS[sensor]) if isinstance(block, Mapping) else UNITS[sensor]
         if unit != UNITS[sensor]:
             raise ValueError(f"{origin}: {name} must be given in {UNITS[sensor]} (SI), got unit {unit!r}")
-        channels.append(ChannelSpec(name, unit, parse_terms(block, f"{origin}: {name if name in raw else sensor}")))
+        where = f"{origin}: {name if name in raw else sensor}"
+        chain = parse_chain(block["chain"], f"{where}.chain") if "chain" in block else None
+        if chain is not None and freq is not None:
+            chain.decimation(float(freq))
+        channels.append(ChannelSpec(name, unit, parse_terms(block, where), chain))
     sources = raw.get("sources", {})
     return IMUSpec(
         name=str(raw.get("name", Path(origin).stem)),

@@ -121,7 +121,12 @@ def test_top_level(path: Path):
     for key, text in spec["sources"].items():
         assert isinstance(key, str) and key and isinstance(text, str) and text.strip()
     for key, block in _blocks(spec):
-        assert set(block) == {"unit", "terms"}, f"{key}: keys {sorted(block)}"
+        assert set(block) - {"chain"} == {"unit", "terms"}, f"{key}: keys {sorted(block)}"
+        if "chain" in block:  # a signal chain (sim/chain.py): every figure has its source
+            chain = block["chain"]
+            assert chain.get("source") in spec["sources"], f"{key}.chain: source {chain.get('source')!r}"
+            assert isinstance(chain.get("note"), str) and len(chain["note"]) > 40, f"{key}.chain needs a note"
+            assert isinstance(chain.get("datasheet"), dict) and chain["datasheet"], f"{key}.chain: no figures"
         assert block["unit"] == UNITS[key.split("_")[0]], f"{key}: unit {block['unit']!r}"
         assert isinstance(block["terms"], list) and block["terms"], f"{key}: no terms"
         kinds = [t.get("kind") for t in block["terms"]]
