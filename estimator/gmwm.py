@@ -109,8 +109,13 @@ def pilot_covariance(layout: Layout, nu_hat, tau, n: int, eff: float) -> Float[A
     not of the parameters being fitted)."""
     eta = jnp.maximum((n - tau + 1.0) / tau, 1.0) * eff
     grid_u, _, _ = grid_starts(layout, nu_hat, jnp.diag(jnp.sqrt(eta / 2.0) / nu_hat), tau, 1)
-    pilot = NoiseModel(layout.components(grid_u[-1, 0]))
-    cov = model_wv_covariance(pilot.difference_spectrum, n, tau.shape[0], eff)
+    if layout.chain is None and layout.first_level == 1:
+        pilot = NoiseModel(layout.components(grid_u[-1, 0]))
+        cov = model_wv_covariance(pilot.difference_spectrum, n, tau.shape[0], eff)
+    else:  # through the chain's output spectrum, and/or at the scales 2^first_level.. only
+        first = layout.first_level - 1
+        cov = model_wv_covariance(layout.difference_spectrum(grid_u[-1, 0]), n, tau.shape[0] + first, eff)
+        cov = cov[first:, first:]
     # A floor of (1e-7 nu_hat)^2 on the variances keeps the weights finite for a noiseless
     # series (a pure drift has an exact WV and a zero covariance); it is far below any real noise.
     return cov + jnp.diag(jnp.square(1e-7 * nu_hat))
@@ -359,16 +364,29 @@ def fit(
     n_starts: int = 4,
     max_steps: int = 64,
     rtol: float = 1e-8,
+    chain=None,
+    scales=None,
 ) -> GMWMFit:
     """Fit ``model`` (e.g. ``"WN+GM+RW"``) to a series sampled at ``freq`` Hz, or to its
     :class:`WaveletVariance`.
 
     Args:
+        chain: a declared linear signal chain (a ``sim.chain.Chain``, a chain block of an IMU spec or
+            truth.json, or an ``estimator.chain.ChainOperator``): the model's WV is taken through it
+            (:mod:`estimator.chain`); the KF table stays that of the processes themselves.
+        scales: ``(jmin, jmax)`` or ``"JMIN:JMAX"``: fit the levels jmin..jmax only.
         robust, eff, levels: how the wavelet variance is computed (see ``wavelet_variance``).
         weighting: ``"diag"`` (Omega = diag(V)^-1) or ``"full"`` (Omega = V^-1).
         n_starts: grid starts per sub-model refined by Levenberg-Marquardt (plus the sub-model fits).
         max_steps, rtol: Levenberg-Marquardt's step limit and tolerance (relative and absolute).
     """
+    if chain is not None or scales is not None:
+        from .chain import prepare
+
+        check_freq(freq)
+        _check_args(model, weighting, 10**6, n_starts)
+        wv, layout = prepare(x_or_wv, model, freq, chain, scales, robust=robust, eff=eff, levels=levels)
+        return _fit_wv(wv, layout, jnp.asarray(freq, dtype=jnp.float64), weighting, n_starts, max_steps, rtol)
     if isinstance(x_or_wv, WaveletVariance):
         wv = x_or_wv
         f, layout, _, _, _ = _prepare(model, freq, wv.n, wv.levels, False, eff, weighting, n_starts)

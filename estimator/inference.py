@@ -236,6 +236,10 @@ def model_covariance(layout: Layout, u, mask, nu_hat, n: int, eff: float) -> Flo
         return sum(m * c.difference_spectrum(f) for m, c in zip(mask, comps, strict=True))
 
     levels = nu_hat.shape[0]
+    if layout.chain is not None or layout.first_level != 1:  # a chain-aware and/or scale-range fit
+        first = layout.first_level - 1
+        cov = model_wv_covariance(layout.difference_spectrum(u, mask), n, levels + first, eff)[first:, first:]
+        return cov + jnp.diag(jnp.square(COV_FLOOR * nu_hat))
     cov = model_wv_covariance(spectrum, n, levels, eff)
     if "QN" in layout.kinds and eff == 1.0:
         tau = 2.0 ** jnp.arange(1, levels + 1)
@@ -280,7 +284,7 @@ def _asymptotic_core(u, nu_hat, tau, pilot_cov, at_boundary, freq, layout, weigh
     return _intervals(layout, l_est, se_est, l_kf, se_kf, ~at_boundary, level, "asymptotic")
 
 
-def asymptotic_intervals(res: GMWMFit, level: float = 0.95) -> Intervals:
+def asymptotic_intervals(res: GMWMFit, level: float = 0.95, layout: Layout | None = None) -> Intervals:
     """Delta-method intervals of every estimated and KF parameter of ``res`` (a :func:`fit`
     result, or a :func:`fit_many` batch: the intervals then have its leading batch dimension).
 
@@ -289,7 +293,7 @@ def asymptotic_intervals(res: GMWMFit, level: float = 0.95) -> Intervals:
     interval is ``l_hat -/+ z sd(l_hat)`` on its link scale (see the module docstring).
     """
     _check_level(level)
-    layout = layout_of(res.kinds)
+    layout = layout_of(res.kinds) if layout is None else layout  # a chain-aware fit passes its ChainLayout
     args = (res.u, res.wv.nu2, res.wv.scales, res.cov, res.at_boundary, res.freq)
     static = dict(layout=layout, weighting=res.weighting, n=res.wv.n, eff=res.wv.eff, level=level)
     if res.objective.ndim == 0:

@@ -29,6 +29,11 @@ LOG_AMPLITUDE_RANGE = (-690.0, 690.0)
 class Layout:
     kinds: tuple[str, ...]
 
+    first_level = 1
+    """The level of the first scale fitted (``estimator.chain.ChainLayout`` may start higher)."""
+    chain = None
+    """A declared signal chain (``estimator.chain.ChainLayout``); None: the processes are observed directly."""
+
     @functools.cached_property
     def classes(self) -> tuple[type[NoiseProcess], ...]:
         return tuple(PROCESSES[k] for k in self.kinds)
@@ -77,6 +82,12 @@ class Layout:
     def component_wv(self, u: Float[Array, " p"], tau: Float[Array, " J"]) -> Float[Array, "K J"]:
         """Each component's theoretical wavelet variance at the scales ``tau`` (samples)."""
         return jnp.stack([c.theoretical_wv(tau) for c in self.components(u)])
+
+    def difference_spectrum(self, u: Float[Array, " p"], mask=None):
+        """The first-difference spectrum ``f -> S_d(f)`` of the model (components weighted by ``mask``)."""
+        comps = self.components(u)
+        mask = (1.0,) * len(comps) if mask is None else mask
+        return lambda f: sum(m * c.difference_spectrum(f) for m, c in zip(mask, comps, strict=True))
 
     def sort_gm(self, u: Float[Array, " p"]) -> Float[Array, " p"]:
         """Reorder the GM components by increasing correlation time (decreasing beta dt)."""

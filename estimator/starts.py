@@ -66,6 +66,11 @@ def gm_grid(layout: Layout, tau: Float[Array, " J"]) -> tuple[Array, int]:
 
 def unit_wv(layout: Layout, log_b: Float[Array, " n_gm"], tau: Float[Array, " J"]) -> Float[Array, "K J"]:
     """Each component's wavelet variance at unit amplitude, GM terms at ``exp(log_b)``."""
+    if layout.chain is not None:  # through a declared chain: the layout's own WV at log-amplitude 0
+        u = jnp.zeros(layout.n_params)
+        if layout.gm:
+            u = u.at[jnp.asarray(layout.gm_log_beta_dt)].set(log_b)
+        return layout.component_wv(u, tau)
     rows = []
     gm_pos = {c: i for i, c in enumerate(layout.gm)}
     for k, cls in enumerate(layout.classes):

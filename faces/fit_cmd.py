@@ -36,6 +36,11 @@ def add_parser(sub) -> None:
                    help="95%% confidence intervals of every parameter: delta method or parametric bootstrap")
     p.add_argument("--B", type=int, default=None, help="bootstrap replications with --ci bootstrap (default 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap simulations (default 0)")
+    p.add_argument("--chain", default=None, metavar="SPEC",
+                   help="fit through the signal chain of the --column channel, from an IMU spec file, a library "
+                        "grade or a dataset's truth.json (its filter and decimation; see sim/chain.py)")
+    p.add_argument("--scales", default=None, metavar="JMIN:JMAX",
+                   help="fit the levels JMIN..JMAX only (e.g. 3:18: drop the scales an output filter shapes)")
     p.set_defaults(func=run)
 
 
@@ -100,6 +105,10 @@ def summary(result, unit: str, d: dict | None = None) -> str:
             gof,
         ]
         + ([inf_line] if has_ci else [])
+        + ([f"through the chain: decimation {d['chain']['decimation']}, filter {d['chain'].get('filter', {})}"]
+           if "chain" in d else [])
+        + ([f"scales: levels {d['scales'][0]}..{d['scales'][1]}"] if "scales" in d else [])
+        + [f"note: {n}" for n in d.get("notes", [])]
     )
 
 
@@ -116,6 +125,14 @@ def run(args: argparse.Namespace) -> int:
     n_boot = 100 if args.B is None else args.B
     if args.ci == "bootstrap" and n_boot < 2:
         raise ValueError(f"--B must be an integer >= 2 (bootstrap replications), got {n_boot}")
+    chain = None
+    if args.chain is not None or args.scales is not None:
+        from estimator.chain import as_operator, load_chain
+
+        if args.ci == "bootstrap":
+            raise ValueError("--ci bootstrap is not available with --chain or --scales (use --ci asymptotic)")
+        if args.chain is not None:
+            chain = as_operator(load_chain(args.chain, args.column), args.freq)  # checked before the file is read
     values = read_input(args)
 
     enable_compile_cache()
@@ -131,12 +148,26 @@ def run(args: argparse.Namespace) -> int:
         eff=args.eff,
         weighting=args.weighting,
         levels=args.levels,
+        **({} if chain is None and args.scales is None else {"chain": chain, "scales": args.scales}),
     )
     obj = result.to_dict() | {"file": str(args.file), "column": args.column}
+    if chain is not None or args.scales is not None:
+        j0 = int(round(float(jnp.log2(result.wv.scales[0]))))
+        obj["scales"] = [j0, j0 + result.wv.levels - 1]
+        if chain is not None:
+            obj["chain"] = chain.describe() | {"spec": str(args.chain)}
+    from estimator.chain import honest_notes, lag_one
+
+    obj = honest_notes(obj, args.freq, lag_one(values) if len(values) >= 64 else None, len(values))
     if args.ci == "asymptotic":
         from estimator.inference import asymptotic_intervals
 
-        obj = add_intervals(obj, asymptotic_intervals(result), {})
+        layout = None
+        if chain is not None or args.scales is not None:
+            from estimator.chain import chain_layout
+
+            layout = chain_layout(args.model, args.freq, chain, obj["scales"][0])
+        obj = add_intervals(obj, asymptotic_intervals(result, layout=layout), {})
     elif args.ci == "bootstrap":
         from estimator.inference import bootstrap
 
