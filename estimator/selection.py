@@ -75,6 +75,12 @@ HESSIAN_RCOND = 1e-10
 directions of absent or boundary components)."""
 
 
+MIN_GM_TAU_SAMPLES = 2.0
+"""A GM whose fitted correlation time is below this many sampling intervals is white noise in disguise
+(its spectrum is flat up to 1 / (2 pi tau), above the Nyquist frequency): a candidate holding one is
+not eligible ahead of any candidate without (issue 15: the ADIS16405's 5 ms GMs stood for WN)."""
+
+
 def default_candidates(max_gm: int = MAX_GM) -> list[tuple[str, ...]]:
     """Every non-empty model with at most one each of WN, QN, RW, DR and up to ``max_gm`` GM terms
     (63 models for ``max_gm = 3``), in canonical order of kinds."""
@@ -195,6 +201,10 @@ class Selection:
     weighting: str
     robust: bool
     b: int | None
+    white_in_disguise: list[bool] = dataclasses.field(default_factory=list)
+    """Per candidate: it has a GM (not at its boundary) with a correlation time below two sampling
+    intervals, white noise in disguise (or an output filter's smoothing of it): such a candidate
+    is ranked after every candidate without one, whatever its WIC (see :data:`MIN_GM_TAU_SAMPLES`)."""
 
     @property
     def best(self) -> str:
@@ -208,6 +218,7 @@ class Selection:
                 "rank": r, "model": self.candidates[i], "wic": _num(self.wic[i]), "objective": _num(self.objective[i]),
                 "penalty": _num(self.penalty[i]), "optimism": _num(self.optimism[i]), "n_params": self.n_params[i],
                 "p_value": self.p_value[i], "degenerate": self.degenerate[i], "components": self.components[i],
+                "white_in_disguise": bool(self.white_in_disguise[i]) if self.white_in_disguise else False,
             })
         return {
             "best": self.best, "criterion": self.criterion, "B": self.b, "union": self.union, "freq": self.freq,
@@ -388,7 +399,7 @@ def _rank(cands, out, optimism, criterion, union, freq, wv, weighting, b) -> Sel
     obj = [float(v) for v in out["objective"]]
     wic = dominance_wic(p, obj, opt)
     pen = [w - o for w, o in zip(wic, obj, strict=True)]
-    order = sorted(range(len(cands)), key=lambda i: (wic[i], p[i], names[i]))
+    order = sorted(range(len(cands)), key=lambda i: (wic[i], p[i], names[i]))  # re-sorted below
     pv = [float(v) if math.isfinite(float(v)) else None for v in out["p_value"]]
     layout = layout_of(union)
     est_names, kf_names = link_names(layout)
@@ -418,10 +429,15 @@ def _rank(cands, out, optimism, criterion, union, freq, wv, weighting, b) -> Sel
                     entry["ci"][name] = _interval(l_kf[ci, j], se_kf[ci, j], z, edge[k], False)
             comps.append(entry)
         comps_all.append(comps)
+    # A GM faster than two sampling intervals only fits the first (filtered) scales: never preferred
+    disguised = [any(c["kind"] == "GM" and not c["at_boundary"] and c["kf"]["tau"] < MIN_GM_TAU_SAMPLES / freq
+                     for c in comps) for comps in comps_all]
+    order = sorted(order, key=lambda i: disguised[i])  # stable: the WIC order within each group
     return Selection(
         candidates=names, n_params=p, objective=obj, optimism=opt, penalty=pen, wic=wic, p_value=pv,
         degenerate=degenerate, order=order, components=comps_all, criterion=criterion, union="+".join(union),
         freq=freq, n=wv.n, levels=wv.levels, weighting=weighting, robust=wv.robust, b=b,
+        white_in_disguise=disguised,
     )
 
 

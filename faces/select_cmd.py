@@ -53,6 +53,8 @@ def report(sel, unit: str, top: int) -> str:
     rows = []
     for r in d["ranking"]:
         note = "a component at its boundary" if r["degenerate"] else ""
+        if r.get("white_in_disguise"):
+            note = (note + "; " if note else "") + "GM tau < 2 dt: white noise in disguise, not eligible"
         rows.append([str(r["rank"]), r["model"], str(r["n_params"]), f"{r['wic']:.3f}", f"{r['objective']:.3f}",
                      f"{r['penalty']:.3f}", _fmt(r["p_value"]), note])
     lines = [head, "", table(["rank", "model", "p", "WIC", "objective", "penalty", "p-value", "note"], rows)]
@@ -102,6 +104,11 @@ def run(args: argparse.Namespace) -> int:
     sel = select(jnp.asarray(values), args.freq, cands, criterion=args.criterion, b=n_boot, key=args.seed,
                  max_gm=args.max_gm, robust=args.robust, eff=args.eff, weighting=args.weighting, levels=args.levels)
     obj = sel.to_dict() | {"file": str(args.file), "column": args.column}
+    from estimator.chain import lag_one, output_filter_note
+
+    note = output_filter_note(lag_one(values), len(values)) if len(values) >= 64 else None
+    if note:
+        obj["notes"] = [note]
     if args.criterion == "bootstrap":
         obj["seed"] = args.seed
     text = dumps(obj)
@@ -110,5 +117,5 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(text)
     else:
-        print(report(sel, args.unit, args.top))
+        print(report(sel, args.unit, args.top) + "".join(f"\nnote: {n}" for n in obj.get("notes", [])))
     return 0

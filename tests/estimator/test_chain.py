@@ -194,3 +194,20 @@ def test_lag_one_of_filtered_white_noise():
     chain = CHAINS[0]
     y = _simulate(NoiseModel.from_continuous("WN", [{"sqrt_q": 1.0}], 800.0), chain, 2**15, jax.random.key(2)[None])[0]
     assert lag_one(y) == pytest.approx(35 / 231, abs=0.03)
+
+
+def test_select_never_prefers_a_white_noise_in_disguise():
+    """Filtered white noise (+ a slow RW): a GM faster than 2 dt may fit the first scales better, but
+    the chosen model has WN, and every candidate with such a GM is flagged and ranked last."""
+    from estimator.selection import select
+
+    chain = CHAINS[0]
+    model = NoiseModel.from_continuous("WN+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 2e-6}], 800.0)
+    y = _simulate(model, chain, 2**15, jax.random.key(4)[None])[0]
+    sel = select(y, FREQ, ["WN+RW", "GM+RW", "WN+GM+RW"])
+    assert "WN" in sel.best.split("+")
+    d = sel.to_dict()
+    flagged = [r for r in d["ranking"] if r["white_in_disguise"]]
+    for r in flagged:
+        assert any(c["kind"] == "GM" and c["kf"]["tau"] < 2 / FREQ for c in r["components"])
+        assert r["rank"] > max(q["rank"] for q in d["ranking"] if not q["white_in_disguise"])
