@@ -108,7 +108,7 @@ def summary(result, unit: str, d: dict | None = None) -> str:
         + ([f"through the chain: decimation {d['chain']['decimation']}, filter {d['chain'].get('filter', {})}"]
            if "chain" in d else [])
         + ([f"scales: levels {d['scales'][0]}..{d['scales'][1]}"] if "scales" in d else [])
-        + [f"note: {n}" for n in d.get("notes", [])]
+        + [f"note: {n.replace('◇', unit)}" for n in d.get("notes", [])]
     )
 
 

@@ -61,6 +61,7 @@ def main(argv=None) -> int:
     ap.add_argument("--model", default="WN+GM+RW")
     ap.add_argument("--out", default=None)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--wv-only", action="store_true", help="only the simulated-vs-real WV shares (no fits)")
     args = ap.parse_args(argv)
     path = Path(args.data)
     if not path.is_file():
@@ -88,30 +89,44 @@ def main(argv=None) -> int:
     ]
     for c in chans:
         x = jnp.asarray(run[c])
-        op = ChainOperator.from_chain(spec.channel(c).chain, freq)
-        res = fit(x, args.model, freq, chain=op)
-        ci = asymptotic_intervals(res, layout=chain_layout(args.model, freq, op)).table()
-        kf = res.kf()
-        kinds = res.kinds
-        wn = kinds.index("WN")
-        sq = float(kf[wn]["sqrt_q"])
-        lo, hi = ci[wn]["kf"]["sqrt_q"] or (float("nan"), float("nan"))
-        if c.startswith("gyro"):
-            rw_text = f"ARW {sq * 60:.3f} deg/√h [{lo * 60:.3f}, {hi * 60:.3f}]"
-            sheet = "ARW 2 deg/√h; 0.05 deg/s/√Hz = 3 deg/√h"
-            bunit, bscale, bsheet = "deg/s", 1.0, "0.007 deg/s"
+        if args.wv_only:
+            lag, sq, lo, hi, edge, rw_text, sheet, gm_text, bias_text, pv = (
+                lag_one(x),
+                *([float("nan")] * 3),
+                "",
+                "-",
+                "-",
+                "-",
+                "-",
+                float("nan"),
+            )
         else:
-            rw_text = f"VRW {sq * G0 * 60:.3f} m/s/√h"
-            sheet = "0.5 mg/√Hz = 0.294 m/s/√h"
-            bunit, bscale, bsheet = "mg", 1e3, "0.2 mg"
-        gm = [k for k, kind in enumerate(kinds) if kind == "GM"]
-        gm_text, bias_text = "-", "-"
-        if gm:
-            g = kf[gm[-1]]
-            tau = float(g["tau"])
-            sigma_b = float(g["sqrt_q"]) * math.sqrt(tau / 2.0)
-            gm_text = f"{tau:.3g}" + (" (boundary)" if bool(res.at_boundary[gm[-1]]) else "")
-            bias_text = f"{GM_PEAK * sigma_b * bscale:.3g} {bunit} (sheet {bsheet})"
+            op = ChainOperator.from_chain(spec.channel(c).chain, freq)
+            res = fit(x, args.model, freq, chain=op)
+            ci = asymptotic_intervals(res, layout=chain_layout(args.model, freq, op)).table()
+            kf = res.kf()
+            kinds = res.kinds
+            wn = kinds.index("WN")
+            sq = float(kf[wn]["sqrt_q"])
+            lo, hi = ci[wn]["kf"]["sqrt_q"] or (float("nan"), float("nan"))
+            if c.startswith("gyro"):
+                rw_text = f"ARW {sq * 60:.3f} deg/√h [{lo * 60:.3f}, {hi * 60:.3f}]"
+                sheet = "ARW 2 deg/√h; 0.05 deg/s/√Hz = 3 deg/√h"
+                bunit, bscale, bsheet = "deg/s", 1.0, "0.007 deg/s"
+            else:
+                rw_text = f"VRW {sq * G0 * 60:.3f} m/s/√h"
+                sheet = "0.5 mg/√Hz = 0.294 m/s/√h"
+                bunit, bscale, bsheet = "mg", 1e3, "0.2 mg"
+            gm = [k for k, kind in enumerate(kinds) if kind == "GM"]
+            gm_text, bias_text = "-", "-"
+            if gm:
+                g = kf[gm[-1]]
+                tau = float(g["tau"])
+                sigma_b = float(g["sqrt_q"]) * math.sqrt(tau / 2.0)
+                gm_text = f"{tau:.3g}" + (" (boundary)" if bool(res.at_boundary[gm[-1]]) else "")
+                bias_text = f"{GM_PEAK * sigma_b * bscale:.3g} {bunit} (sheet {bsheet})"
+            lag, edge = lag_one(x), " (boundary)" if bool(res.at_boundary[wn]) else ""
+            pv = float(res.p_value)
         wv_real = wavelet_variance(x)
         ch_idx = CHANNELS.index(c)
         shares = []
@@ -119,9 +134,8 @@ def main(argv=None) -> int:
             wv_sim = wavelet_variance(sim[ch_idx] / to_si(c), levels=wv_real.levels)
             inside = (wv_sim.nu2 >= wv_real.ci_low) & (wv_sim.nu2 <= wv_real.ci_high)
             shares.append(f"{float(jnp.mean(inside)):.0%} (first 3: {''.join('y' if b else 'n' for b in inside[:3])})")
-        pv = float(res.p_value)
         lines.append(
-            f"| {c} | {lag_one(x):.3f} | {sq:.4g} [{lo:.4g}, {hi:.4g}]{' (boundary)' if bool(res.at_boundary[wn]) else ''} "
+            f"| {c} | {lag:.3f} | {sq:.4g} [{lo:.4g}, {hi:.4g}]{edge} "
             f"| {rw_text} | {sheet} | {gm_text} | {bias_text} | {pv:.3g} | {shares[0]} / {shares[1]} |"
         )
         print(lines[-1], flush=True)

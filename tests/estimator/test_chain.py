@@ -211,3 +211,19 @@ def test_select_never_prefers_a_white_noise_in_disguise():
     for r in flagged:
         assert any(c["kind"] == "GM" and c["kf"]["tau"] < 2 / FREQ for c in r["components"])
         assert r["rank"] > max(q["rank"] for q in d["ranking"] if not q["white_in_disguise"])
+
+
+def test_chain_from_a_truth_file_or_a_spec(tmp_path):
+    """--chain SPEC: a dataset's truth.json and the IMU spec give the same operator."""
+    import json
+
+    from estimator.chain import as_operator, load_chain
+    from sim.imu_spec import load_spec
+
+    spec = load_spec("adis16405")
+    truth = {"channels": spec.truth(FREQ)}
+    truth["channels"]["gyro_x"]["chain"]["clipped"] = {"imu": 0}
+    (tmp_path / "truth.json").write_text(json.dumps(truth))
+    from_truth = as_operator(load_chain(str(tmp_path), "gyro_x"), FREQ)
+    from_spec = as_operator(load_chain("adis16405", "gyro_x"), FREQ)
+    assert from_truth == from_spec and from_spec.d == 8 and from_spec.length == 13
