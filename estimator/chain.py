@@ -423,9 +423,10 @@ def load_chain(spec: str, channel: str | None):
 
 
 def honest_notes(obj: dict, freq: float, rho1: float | None, n: int) -> dict:
-    """Add to a fit's JSON object: per GM faster than two sampling intervals its ``white_equivalent``
+    """Add to a fit's JSON object, only where there is something to say (so that the object of an
+    ordinary fit keeps its keys): per GM faster than two sampling intervals its ``white_equivalent``
     (density ``sqrt_q tau``, unit/sqrt(Hz)); ``lag_one`` and ``notes`` (sentences for the summary)."""
-    notes = obj.setdefault("notes", [])
+    notes = []
     for c in obj["components"]:
         if c["kind"] != "GM":
             continue
@@ -438,10 +439,16 @@ def honest_notes(obj: dict, freq: float, rho1: float | None, n: int) -> dict:
                 "(or from an output filter's smoothing of WN)"
             )
     if rho1 is not None:
-        obj["lag_one"] = rho1
         note = output_filter_note(rho1, n)
         if note and "chain" in obj:
-            note = f"the lag-one autocorrelation of the detrended data is {rho1:.3f}: the fit takes the declared chain into account"
+            note = (
+                f"the lag-one autocorrelation of the detrended data is {rho1:.3f}: "
+                "the fit takes the declared chain into account"
+            )
+        if note or "chain" in obj:
+            obj["lag_one"] = rho1
         if note:
             notes.append(note)
+    if notes:
+        obj["notes"] = notes
     return obj

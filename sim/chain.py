@@ -129,6 +129,11 @@ class Chain:
         """``D = internal_freq / freq``; an error unless it is an integer >= 1."""
         ratio = self.internal_freq / float(freq)
         d = round(ratio)
+        if ratio < 1:
+            raise ValueError(
+                f"chain: internal_freq {self.internal_freq:g} Hz is below the output rate freq {float(freq):g} Hz; "
+                "the internal rate must be an integer multiple of the output rate"
+            )
         if d < 1 or abs(ratio - d) > 1e-9 * ratio:
             lo, hi = max(math.floor(ratio), 1), math.ceil(ratio)
             raise ValueError(
