@@ -428,7 +428,7 @@ def honest_notes(obj: dict, freq: float, rho1: float | None, n: int) -> dict:
     (density ``sqrt_q tau``, unit/sqrt(Hz)); ``lag_one`` and ``notes`` (sentences for the summary)."""
     notes = []
     for c in obj["components"]:
-        if c["kind"] != "GM":
+        if c["kind"] != "GM" or c.get("at_boundary"):
             continue
         eq = white_equivalent(c["kf"], freq)
         if eq is not None:
