@@ -217,6 +217,8 @@ def ranking_table(d: dict) -> tuple[list[str], list[list[str]]]:
     rows = []
     for r in d["ranking"]:
         note = "a component at its boundary" if r["degenerate"] else ""
+        if r.get("white_in_disguise"):  # estimator.chain: a GM faster than two samples is white noise
+            note = (note + "; " if note else "") + "GM tau < 2 dt: white noise in disguise, not eligible"
         rows.append(
             [
                 str(r["rank"]),

@@ -43,6 +43,11 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap simulations (default 0)")
     p.add_argument("--method", default="gmwm", choices=["gmwm", "mle"],
                    help="gmwm (default) or mle: Whittle maximum likelihood of the differences, started from GMWM")
+    p.add_argument("--chain", default=None, metavar="SPEC",
+                   help="fit through the signal chain of the --column channel, from an IMU spec file, a library "
+                        "grade or a dataset's truth.json (its filter and decimation; see sim/chain.py)")
+    p.add_argument("--scales", default=None, metavar="JMIN:JMAX",
+                   help="fit the levels JMIN..JMAX only (e.g. 3:18: drop the scales an output filter shapes)")
     p.set_defaults(func=run)
 
 
@@ -75,6 +80,10 @@ def summary(result, unit: str, d: dict | None = None) -> str:
             report.gof_text(d),
         ]
         + ([inf_line] if inf_line else [])
+        + ([f"through the chain: decimation {d['chain']['decimation']}, filter {d['chain'].get('filter', {})}"]
+           if "chain" in d else [])
+        + ([f"scales: levels {d['scales'][0]}..{d['scales'][1]}"] if "scales" in d else [])
+        + [f"note: {n.replace('◇', unit)}" for n in d.get("notes", [])]
     )
 
 
@@ -109,6 +118,14 @@ def run(args: argparse.Namespace) -> int:
         return run_replicates(args)
     if isinstance(args.file, list):
         args.file = args.file[0]
+    chain = None
+    if args.chain is not None or args.scales is not None:
+        from estimator.chain import as_operator, load_chain
+
+        if args.ci == "bootstrap":
+            raise ValueError("--ci bootstrap is not available with --chain or --scales (use --ci asymptotic)")
+        if args.chain is not None:
+            chain = as_operator(load_chain(args.chain, args.column), args.freq)  # checked before the file is read
     from faces.progress import Stages
 
     bar = Stages("gmwm fit", 3 + (args.ci is not None))
@@ -130,10 +147,16 @@ def run(args: argparse.Namespace) -> int:
     from faces.programs import fit
 
     bar.step(f"fitting {args.model} to N = {values.shape[0]} (all {2 ** len(parse_model(args.model)) - 1} sub-models)")
-    result, obj = fit_with_intervals(values, args.model, args.freq, robust=args.robust, eff=args.eff,
-                                     weighting=args.weighting, levels=args.levels, ci=args.ci, b=n_boot,
-                                     seed=args.seed, file=str(args.file), column=args.column, progress=bar.step,
-                                     fit=fit)
+    if chain is None and args.scales is None:
+        result, obj = fit_with_intervals(values, args.model, args.freq, robust=args.robust, eff=args.eff,
+                                         weighting=args.weighting, levels=args.levels, ci=args.ci, b=n_boot,
+                                         seed=args.seed, file=str(args.file), column=args.column,
+                                         progress=bar.step, fit=fit)
+    else:
+        result, obj = _fit_through_chain(args, values, chain)
+    from estimator.chain import honest_notes, lag_one
+
+    obj = honest_notes(obj, args.freq, lag_one(values) if len(values) >= 64 else None, len(values))
     bar.step("output")
     text = dumps(obj)
     bar.close()
@@ -150,6 +173,30 @@ def run(args: argparse.Namespace) -> int:
 
         plot_fit(result, args.plot, title=f"{args.file} [{args.column or 0}]: {obj['model']}")
     return 0
+
+
+def _fit_through_chain(args, values, chain):
+    """The fit through a declared signal chain and/or over the levels ``--scales`` (estimator.chain),
+    with its asymptotic intervals when asked: ``(result, obj)``."""
+    import jax.numpy as jnp
+
+    from estimator.gmwm import fit
+    from estimator.report import add_intervals as add
+
+    result = fit(jnp.asarray(values), args.model, args.freq, robust=args.robust, eff=args.eff,
+                 weighting=args.weighting, levels=args.levels, chain=chain, scales=args.scales)
+    obj = result.to_dict() | {"file": str(args.file), "column": args.column}
+    j0 = int(round(float(jnp.log2(result.wv.scales[0]))))
+    obj["scales"] = [j0, j0 + result.wv.levels - 1]
+    if chain is not None:
+        obj["chain"] = chain.describe() | {"spec": str(args.chain)}
+    if args.ci == "asymptotic":
+        from estimator.chain import chain_layout
+        from estimator.inference import asymptotic_intervals
+
+        layout = chain_layout(args.model, args.freq, chain, obj["scales"][0])
+        obj = add(obj, asymptotic_intervals(result, layout=layout), {})
+    return result, obj
 
 
 def _run_mle(args, values, start) -> int:

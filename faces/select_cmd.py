@@ -81,6 +81,11 @@ def run(args: argparse.Namespace) -> int:
     sel = select(jnp.asarray(values), args.freq, cands, criterion=args.criterion, b=n_boot, key=args.seed,
                  max_gm=args.max_gm, robust=args.robust, eff=args.eff, weighting=args.weighting, levels=args.levels)
     obj = sel.to_dict() | {"file": str(args.file), "column": args.column}
+    from estimator.chain import lag_one, output_filter_note
+
+    note = output_filter_note(lag_one(values), len(values)) if len(values) >= 64 else None
+    if note:
+        obj["notes"] = [note]
     if args.criterion == "bootstrap":
         obj["seed"] = args.seed
     bar.step("output")
@@ -91,5 +96,5 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(text)
     else:
-        print(report(sel, args.unit, args.top))
+        print(report(sel, args.unit, args.top) + "".join(f"\nnote: {n}" for n in obj.get("notes", [])))
     return 0
