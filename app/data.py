@@ -90,8 +90,16 @@ def library() -> list[dict]:
     out = []
     for name in library_grades():
         s = load_spec(name)
-        out.append({"name": name, "title": s.title, "freq": s.freq, "duration": s.duration,
-                    "gyro": s.channel("gyro_x").model, "accel": s.channel("accel_x").model})
+        out.append(
+            {
+                "name": name,
+                "title": s.title,
+                "freq": s.freq,
+                "duration": s.duration,
+                "gyro": s.channel("gyro_x").model,
+                "accel": s.channel("accel_x").model,
+            }
+        )
     return out
 
 
@@ -122,8 +130,17 @@ def ensure_library_dataset(name: str, length_s: float, seed: int = 0) -> Path:
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}."))
         try:
-            generate(tmp, scene=load_scene("static_bench"), imu=spec, freq=spec.freq, n=n, seed=seed,
-                     formats=("csv",), clean=False, progress=False)
+            generate(
+                tmp,
+                scene=load_scene("static_bench"),
+                imu=spec,
+                freq=spec.freq,
+                n=n,
+                seed=seed,
+                formats=("csv",),
+                clean=False,
+                progress=False,
+            )
             os.replace(tmp, out)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)

@@ -11,9 +11,11 @@ def intro() -> str:
     from sim.imu_models import PROCESSES
 
     items = "\n".join(f"<li><b>{k} - {c.title}</b>: {c.summary}</li>" for k, c in PROCESSES.items())
-    return ("\n<h3>Model Components and Process Details</h3>\n"
-            "<p>These are the stochastic processes available in the model selection panel.</p>\n"
-            f"<ul>\n{items}\n</ul>\n")
+    return (
+        "\n<h3>Model Components and Process Details</h3>\n"
+        "<p>These are the stochastic processes available in the model selection panel.</p>\n"
+        f"<ul>\n{items}\n</ul>\n"
+    )
 
 
 def cards() -> dict[str, tuple[str, str]]:

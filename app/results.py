@@ -60,9 +60,21 @@ def model_string(terms: list[str] | tuple[str, ...], gm_count: int = 1) -> str:
     return "+".join(out)
 
 
-def run_fit(values, model: str, freq: float, *, robust: bool = False, eff: float = 0.6, weighting: str = "diag",
-            ci: str | None = None, B: int = 100, seed: int = 0, file: str = "", column: str | None = None,
-            progress: Callable[[str], None] = lambda s: None):
+def run_fit(
+    values,
+    model: str,
+    freq: float,
+    *,
+    robust: bool = False,
+    eff: float = 0.6,
+    weighting: str = "diag",
+    ci: str | None = None,
+    B: int = 100,
+    seed: int = 0,
+    file: str = "",
+    column: str | None = None,
+    progress: Callable[[str], None] = lambda s: None,
+):
     """The GMWM fit and its JSON object (``gmwm fit --json``'s, with intervals when ``ci``):
     :func:`estimator.report.fit_with_intervals`. ``progress`` hears each stage, so that the page can
     say where a long fit is."""
@@ -72,8 +84,20 @@ def run_fit(values, model: str, freq: float, *, robust: bool = False, eff: float
 
     parse_model(model)
     progress("compiling and fitting (the first fit of a model compiles for 15-60 s; later ones reuse the cache)")
-    result, obj = report.fit_with_intervals(values, model, freq, robust=robust, eff=eff, weighting=weighting, ci=ci,
-                                            b=B, seed=seed, file=file, column=column, progress=progress)
+    result, obj = report.fit_with_intervals(
+        values,
+        model,
+        freq,
+        robust=robust,
+        eff=eff,
+        weighting=weighting,
+        ci=ci,
+        b=B,
+        seed=seed,
+        file=file,
+        column=column,
+        progress=progress,
+    )
     progress("plotting")
     return result, obj
 
@@ -105,8 +129,10 @@ def kf_csv(d: dict, unit: str) -> str:
     for c in d["components"]:
         for name, value in c["kf"].items():
             ci = c["ci"][name] if has_ci else None
-            w.writerow([c["kind"], name, repr(value), c["units"][name].replace("◇", unit or "◇")]
-                       + (["" if ci is None else repr(ci[0]), "" if ci is None else repr(ci[1])] if has_ci else []))
+            w.writerow(
+                [c["kind"], name, repr(value), c["units"][name].replace("◇", unit or "◇")]
+                + (["" if ci is None else repr(ci[0]), "" if ci is None else repr(ci[1])] if has_ci else [])
+            )
     return buf.getvalue()
 
 
@@ -151,20 +177,28 @@ def kalibr_yaml(fits: dict[str, dict], freq: float | None) -> str:
     """A Kalibr-style ``imu.yaml`` from the latest fit of a gyroscope and of an accelerometer channel
     (``fits`` maps ``gyroscope``/``accelerometer`` to a fit's JSON object); a sensor not fitted yet is
     written as ``null`` so that the file never claims a number nobody estimated."""
+
     def num(v):
         return "null" if v is None else repr(float(v))
 
     lines = ["# Kalibr IMU noise parameters from GMWM fits (gmwm app); continuous-time, SI units of the data."]
     values = {}
-    for sensor, key, unit_nd, unit_rw in (("accelerometer", "accelerometer", "m/s^2/sqrt(Hz)", "m/s^3/sqrt(Hz)"),
-                                           ("gyroscope", "gyroscope", "rad/s/sqrt(Hz)", "rad/s^2/sqrt(Hz)")):
+    for sensor, key, unit_nd, unit_rw in (
+        ("accelerometer", "accelerometer", "m/s^2/sqrt(Hz)", "m/s^3/sqrt(Hz)"),
+        ("gyroscope", "gyroscope", "rad/s/sqrt(Hz)", "rad/s^2/sqrt(Hz)"),
+    ):
         d = fits.get(sensor)
         if d is None:
             values[key] = (None, None, f"{sensor}: not fitted", unit_nd, unit_rw)
         else:
             nd, rw, how = kalibr_terms(d)
-            values[key] = (nd, rw, f"{sensor}: {d.get('column')} of {d.get('file')}, model {d['model']}: {how}",
-                           unit_nd, unit_rw)
+            values[key] = (
+                nd,
+                rw,
+                f"{sensor}: {d.get('column')} of {d.get('file')}, model {d['model']}: {how}",
+                unit_nd,
+                unit_rw,
+            )
     for key, (nd, rw, how, unit_nd, unit_rw) in values.items():
         lines.append(f"# {how}")
         lines.append(f"{key}_noise_density: {num(nd)}  # [{unit_nd}] white noise")

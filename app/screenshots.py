@@ -57,7 +57,8 @@ def main(argv: list[str] | None = None) -> int:
                 page.set_default_timeout(300_000)
                 page.goto(f"http://127.0.0.1:{port}")
                 page.wait_for_function(
-                    "Array.from(document.querySelectorAll('#column option')).some(o => o.value === 'gyro_x')")
+                    "Array.from(document.querySelectorAll('#column option')).some(o => o.value === 'gyro_x')"
+                )
                 page.select_option("#column", "gyro_x")
                 page.wait_for_selector("#data-info-line:has-text(' samples')")
                 page.wait_for_selector("#preview-table tbody tr")

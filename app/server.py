@@ -65,8 +65,13 @@ def _grade_choices() -> dict[str, str]:
 def build_ui():
     sidebar = ui.sidebar(
         ui.h5("Dataset"),
-        ui.input_radio_buttons("source", None, {"library": "Library", "folder": "Dataset folder", "upload": "Upload"},
-                               selected="library", inline=True),
+        ui.input_radio_buttons(
+            "source",
+            None,
+            {"library": "Library", "folder": "Dataset folder", "upload": "Upload"},
+            selected="library",
+            inline=True,
+        ),
         ui.panel_conditional(
             "input.source === 'library'",
             ui.input_select("lib_name", "Library dataset", _grade_choices(), selected="industrial-mems"),
@@ -75,14 +80,16 @@ def build_ui():
         ),
         ui.panel_conditional(
             "input.source === 'folder'",
-            ui.input_text("folder_path", "Dataset folder (truth.json + imu.csv/npz)",
-                          placeholder="datasets/industrial-mems"),
+            ui.input_text(
+                "folder_path", "Dataset folder (truth.json + imu.csv/npz)", placeholder="datasets/industrial-mems"
+            ),
         ),
         ui.panel_conditional(
             "input.source === 'upload'",
             ui.input_file("upload", "CSV or text file", accept=[".csv", ".txt", ".dat", ".tsv"]),
-            ui.input_select("sep", "Separator", {"comma": "comma", "semicolon": "semicolon", "tab": "tab",
-                                                 "whitespace": "whitespace"}),
+            ui.input_select(
+                "sep", "Separator", {"comma": "comma", "semicolon": "semicolon", "tab": "tab", "whitespace": "whitespace"}
+            ),
             ui.input_checkbox("header", "First row is a header", True),
         ),
         ui.input_select("column", "Sensor channel", []),
@@ -91,14 +98,21 @@ def build_ui():
         ui.input_checkbox("robust", "Robust wavelet variance (Tukey biweight)", False),
         ui.h5("Model"),
         ui.input_checkbox_group("terms", None, results.model_boxes(), inline=True),
-        ui.input_numeric("gm_count", f"Number of {'/'.join(results.repeatable()) or 'GM'} terms", 1, min=1,
-                         max=results.MAX_REPEAT, step=1),
+        ui.input_numeric(
+            "gm_count", f"Number of {'/'.join(results.repeatable()) or 'GM'} terms", 1, min=1, max=results.MAX_REPEAT, step=1
+        ),
         ui.input_select("weighting", "Weighting", {"diag": "diagonal", "full": "full"}),
-        ui.input_select("ci", "Intervals", {"none": "none", "asymptotic": "asymptotic (delta method)",
-                                            "bootstrap": "parametric bootstrap"}),
+        ui.input_select(
+            "ci",
+            "Intervals",
+            {"none": "none", "asymptotic": "asymptotic (delta method)", "bootstrap": "parametric bootstrap"},
+        ),
         ui.panel_conditional("input.ci === 'bootstrap'", ui.input_numeric("B", "Bootstrap replications", 100, min=2)),
-        ui.input_select("sensor", "Sensor (for imu.yaml)", {"auto": "from the channel name", "gyroscope": "gyroscope",
-                                                            "accelerometer": "accelerometer"}),
+        ui.input_select(
+            "sensor",
+            "Sensor (for imu.yaml)",
+            {"auto": "from the channel name", "gyroscope": "gyroscope", "accelerometer": "accelerometer"},
+        ),
         ui.input_action_button("fit", "Fit Model", class_="btn-primary"),
         ui.output_ui("fit_status"),
         width=300,
@@ -108,14 +122,19 @@ def build_ui():
         sidebar,
         KATEX_HEAD,
         ui.navset_card_tab(
-            ui.nav_panel("Data", ui.output_ui("data_msg"), ui.output_ui("data_info"),
-                         ui.h6("Preview (first 5 rows) based on selected separator and header."),
-                         ui.div(ui.output_ui("preview"), style="overflow-x: auto"), value="data"),
-            ui.nav_panel("Wavelet variance", ui.output_ui("wv_msg"), ui.output_image("wv_plot", height="auto"),
-                         value="wv"),
+            ui.nav_panel(
+                "Data",
+                ui.output_ui("data_msg"),
+                ui.output_ui("data_info"),
+                ui.h6("Preview (first 5 rows) based on selected separator and header."),
+                ui.div(ui.output_ui("preview"), style="overflow-x: auto"),
+                value="data",
+            ),
+            ui.nav_panel("Wavelet variance", ui.output_ui("wv_msg"), ui.output_image("wv_plot", height="auto"), value="wv"),
             ui.nav_panel("Summary", ui.output_ui("summary"), value="summary"),
-            ui.nav_panel("Help & About",
-                         ui.div(ui.HTML(help.intro()), *cards, ui.HTML(help.ABOUT), id="help-content"), value="help"),
+            ui.nav_panel(
+                "Help & About", ui.div(ui.HTML(help.intro()), *cards, ui.HTML(help.ABOUT), id="help-content"), value="help"
+            ),
             id="tabs",
         ),
         title="GMWM: IMU noise modelling",
@@ -139,7 +158,8 @@ def _html_table(id: str, headers: list[str], rows: list[list[str]]):
     return ui.tags.table(
         ui.tags.thead(ui.tags.tr(*[ui.tags.th(h) for h in headers])),
         ui.tags.tbody(*[ui.tags.tr(*[ui.tags.td(c) for c in r]) for r in rows]),
-        class_="table table-sm table-striped", id=id,
+        class_="table table-sm table-striped",
+        id=id,
     )
 
 
@@ -178,8 +198,10 @@ def server(input, output, session):
             if kind == "library":
                 st = gen_task.status()
                 if st in ("initial", "running"):
-                    return None, ("info", f"Simulating the library dataset {input.lib_name()} "
-                                          f"({input.lib_length()} s)... (cached once done)")
+                    return None, (
+                        "info",
+                        f"Simulating the library dataset {input.lib_name()} ({input.lib_length()} s)... (cached once done)",
+                    )
                 return gen_task.result(), None
             if kind == "folder":
                 if not input.folder_path().strip():
@@ -200,8 +222,7 @@ def server(input, output, session):
         with reactive.isolate():
             current = input.column()
         selected = current if current in src.columns else src.default_column()
-        ui.update_select("column", choices={c: c if src.header else f"column {c}" for c in src.columns},
-                         selected=selected)
+        ui.update_select("column", choices={c: c if src.header else f"column {c}" for c in src.columns}, selected=selected)
         # The frequency follows the metadata; one left over from another dataset's metadata is cleared
         # rather than silently applied to a file that has none. A frequency the user typed stays.
         if src.freq:
@@ -249,8 +270,11 @@ def server(input, output, session):
             return None
         n = f"{len(vals)} samples" if vals is not None else "column not read"
         freq = f"{src.freq:g} Hz (from its metadata)" if src.freq else "not in the file: give it in the sidebar"
-        return ui.p(ui.tags.b(src.label), f": {len(src.columns)} columns; channel {input.column()}: {n}; "
-                    f"sampling frequency {freq}.", id="data-info-line")
+        return ui.p(
+            ui.tags.b(src.label),
+            f": {len(src.columns)} columns; channel {input.column()}: {n}; sampling frequency {freq}.",
+            id="data-info-line",
+        )
 
     @render.ui
     def preview():
@@ -286,8 +310,12 @@ def server(input, output, session):
             return _msg(msg[1], msg[0])
         freq = input.freq()
         kind = f"robust (efficiency {w.eff:.2f})" if w.robust else "classic"
-        return ui.p(f"Haar wavelet variance, {kind}, N = {w.n}, J = {w.levels} scales, 95% CI band"
-                    + ("" if freq else "; scales in samples until a sampling frequency is given") + ".", id="wv-info")
+        return ui.p(
+            f"Haar wavelet variance, {kind}, N = {w.n}, J = {w.levels} scales, 95% CI band"
+            + ("" if freq else "; scales in samples until a sampling frequency is given")
+            + ".",
+            id="wv-info",
+        )
 
     @render.image(delete_file=True)
     def wv_plot():
@@ -313,8 +341,9 @@ def server(input, output, session):
         def stage(s):
             progress["stage"] = s
 
-        result, obj = results.run_fit(vals, model, freq, robust=robust, weighting=weighting, ci=ci, B=B, file=file,
-                                      column=column, progress=stage)
+        result, obj = results.run_fit(
+            vals, model, freq, robust=robust, weighting=weighting, ci=ci, B=B, file=file, column=column, progress=stage
+        )
         png = _plot_png(lambda p: plot_fit(result, p, title=f"{column}: {obj['model']}"))
         return obj, png, unit, sensor
 
@@ -349,8 +378,19 @@ def server(input, output, session):
             return
         file = src.display_name or str(src.path)
         sensor = input.sensor() if input.sensor() != "auto" else results.sensor_of(input.column())
-        fit_task.invoke(vals, model, float(freq), bool(input.robust()), input.weighting(), ci, B, file, input.column(),
-                        input.unit(), sensor)
+        fit_task.invoke(
+            vals,
+            model,
+            float(freq),
+            bool(input.robust()),
+            input.weighting(),
+            ci,
+            B,
+            file,
+            input.column(),
+            input.unit(),
+            sensor,
+        )
 
     @reactive.effect
     def _fit_done():
@@ -377,8 +417,10 @@ def server(input, output, session):
             reactive.invalidate_later(0.5)
             elapsed = time.monotonic() - progress["t0"]
             return ui.div(
-                ui.div(ui.div(class_="progress-bar progress-bar-striped progress-bar-animated", style="width: 100%"),
-                       class_="progress my-2"),
+                ui.div(
+                    ui.div(class_="progress-bar progress-bar-striped progress-bar-animated", style="width: 100%"),
+                    class_="progress my-2",
+                ),
                 ui.p(f"Fitting... {progress['stage']} ({elapsed:.0f} s)", class_="small"),
                 id="fit-progress",
             )
@@ -399,18 +441,30 @@ def server(input, output, session):
         d, unit = lf["obj"], lf["unit"]
         eh, er, kh, kr = results.tables(d, unit)
         return ui.div(
-            ui.p(ui.tags.b(f"GMWM fit of {d['model']}"), f" to {d['column']} of {d['file']} at {d['freq']:g} Hz, "
-                 f"N = {d['n']}, {'robust' if d['robust'] else 'classic'} WV", id="fit-title"),
+            ui.p(
+                ui.tags.b(f"GMWM fit of {d['model']}"),
+                f" to {d['column']} of {d['file']} at {d['freq']:g} Hz, "
+                f"N = {d['n']}, {'robust' if d['robust'] else 'classic'} WV",
+                id="fit-title",
+            ),
             ui.layout_columns(
-                ui.card(ui.card_header("Estimated parameters"), ui.div(_html_table("est-table", eh, er),
-                                                                       style="overflow-x: auto")),
-                ui.card(ui.card_header("Kalman-filter parameters"), ui.div(_html_table("kf-table", kh, kr),
-                                                                           style="overflow-x: auto")),
+                ui.card(
+                    ui.card_header("Estimated parameters"),
+                    ui.div(_html_table("est-table", eh, er), style="overflow-x: auto"),
+                ),
+                ui.card(
+                    ui.card_header("Kalman-filter parameters"),
+                    ui.div(_html_table("kf-table", kh, kr), style="overflow-x: auto"),
+                ),
                 col_widths=(6, 6),
             ),
-            ui.p("“at boundary”: the component was driven to its boundary (a negligible share of the fitted WV at "
-                 "every scale, or a GM correlation time at its clamp): the data do not support it.", class_="small")
-            if any(c["at_boundary"] for c in d["components"]) else None,
+            ui.p(
+                "“at boundary”: the component was driven to its boundary (a negligible share of the fitted WV at "
+                "every scale, or a GM correlation time at its clamp): the data do not support it.",
+                class_="small",
+            )
+            if any(c["at_boundary"] for c in d["components"])
+            else None,
             ui.p(results.gof_text(d), id="gof"),
             ui.div(
                 ui.download_button("dl_csv", "KF table (CSV)", class_="btn-sm me-2"),

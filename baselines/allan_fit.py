@@ -100,8 +100,17 @@ def allan_slope_fit(x, freq: float, per_octave: int = 4) -> dict[str, float]:
     n_arw = float(adev[i_n] * math.sqrt(t[i_n]))  # -1/2 line at T = 1 s
     k_rrw = float(adev[i_k] * math.sqrt(3.0 / t[i_k]))  # +1/2 line at T = 3 s
     gm = gm_from_minimum(sigma_min, t_min)
-    return {"N": n_arw, "K": k_rrw, "B": gm["B"], "sigma_min": sigma_min, "T_min": t_min,
-            "wn_sqrt_q": n_arw, "gm_sqrt_q": gm["sqrt_q"], "gm_tau": gm["tau"], "rw_sqrt_q": k_rrw}
+    return {
+        "N": n_arw,
+        "K": k_rrw,
+        "B": gm["B"],
+        "sigma_min": sigma_min,
+        "T_min": t_min,
+        "wn_sqrt_q": n_arw,
+        "gm_sqrt_q": gm["sqrt_q"],
+        "gm_tau": gm["tau"],
+        "rw_sqrt_q": k_rrw,
+    }
 
 
 def allan_fit_kf(x, freq: float) -> list[dict[str, float]]:

@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def simulate_model(seed: int, n: int, sigma2: float, q2: float, phi: float, gm_sigma2: float,
-                   gamma2: float, mu: float) -> np.ndarray:
+def simulate_model(
+    seed: int, n: int, sigma2: float, q2: float, phi: float, gm_sigma2: float, gamma2: float, mu: float
+) -> np.ndarray:
     rng = np.random.default_rng(seed)
     x = np.sqrt(sigma2) * rng.standard_normal(n)
     y = rng.random(n + 1)

@@ -23,9 +23,7 @@ from .core import scales
 from .wavelet_variance import integrate_kernels
 
 
-def model_wv_covariance(
-    difference_spectrum, n: int, levels: int, eff: float = 1.0
-) -> Float[Array, "J J"]:
+def model_wv_covariance(difference_spectrum, n: int, levels: int, eff: float = 1.0) -> Float[Array, "J J"]:
     """``Cov(nu_hat)`` (J x J) for N = ``n`` samples, from ``difference_spectrum(f)``, the spectral
     density of the model's first difference (see ``NoiseProcess.difference_spectrum``)."""
     n_grid = n

@@ -116,9 +116,7 @@ def pilot_covariance(layout: Layout, nu_hat, tau, n: int, eff: float) -> Float[A
 
 
 @partial(jax.jit, static_argnames=("layout", "weighting", "n_starts", "max_steps", "rtol", "n", "eff"))
-def fit_core(
-    nu_hat, tau, layout: Layout, weighting: str, n_starts: int, max_steps: int, rtol: float, n: int, eff: float
-):
+def fit_core(nu_hat, tau, layout: Layout, weighting: str, n_starts: int, max_steps: int, rtol: float, n: int, eff: float):
     """The estimator's compiled core: the pilot weighting (:func:`pilot_covariance`), grid + NNLS
     starts and Levenberg-Marquardt on every sub-model of ``layout`` in order of size (see the module
     docstring). Returns ``(core, whiten, cov)``: the fits of all sub-models (``core.u[-1]`` the full
@@ -128,8 +126,7 @@ def fit_core(
     return solve_submodels(nu_hat, tau, whiten, layout, n_starts, max_steps, rtol), whiten, cov
 
 
-def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_steps: int, rtol: float,
-                    grid_tau=None) -> _Core:
+def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_steps: int, rtol: float, grid_tau=None) -> _Core:
     """Every sub-model fitted under a given whitening ``W`` (grid + NNLS starts, the nested
     sub-model starts, Levenberg-Marquardt; traceable). ``nu_hat`` and ``tau`` may stack several
     recordings' scales (:mod:`estimator.replicates`); ``grid_tau`` (default ``tau``) are the

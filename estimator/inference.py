@@ -94,8 +94,7 @@ def links(layout: Layout, u: Float[Array, " p"], freq) -> tuple[Float[Array, " p
 def link_objects(layout: Layout) -> tuple[list[Link], list[Link]]:
     """The :class:`~sim.imu_models.Link` of every entry of the estimated and of the KF link vectors."""
     est, kf = link_names(layout)
-    return ([layout.classes[i].param_link(name) for i, name in est],
-            [layout.classes[i].kf_link(name) for i, name in kf])
+    return ([layout.classes[i].param_link(name) for i, name in est], [layout.classes[i].kf_link(name) for i, name in kf])
 
 
 def _decreasing(layout: Layout) -> Array:
@@ -344,8 +343,18 @@ def refit_batch_size(b: int) -> int:
     return b if jax.default_backend() != "cpu" else min(b, 4)
 
 
-def refit_wv(nu_star, tau, layout: Layout, weighting: str, n: int, eff: float, n_starts=4, max_steps=64, rtol=1e-8,
-             batch_size: int | None = None):
+def refit_wv(
+    nu_star,
+    tau,
+    layout: Layout,
+    weighting: str,
+    n: int,
+    eff: float,
+    n_starts=4,
+    max_steps=64,
+    rtol=1e-8,
+    batch_size: int | None = None,
+):
     """The estimator's core (:func:`estimator.gmwm.fit_core`: pilot weighting, grid + NNLS
     starts, every sub-model, Levenberg-Marquardt) over a batch of wavelet variances: vmapped,
     in chunks of ``batch_size`` (default :func:`refit_batch_size`) inside one ``lax.map``."""
@@ -359,8 +368,9 @@ def refit_wv(nu_star, tau, layout: Layout, weighting: str, n: int, eff: float, n
     return jax.lax.map(one, nu_star, batch_size=size)
 
 
-def fits_of_wv(nu_star, layout: Layout, freq, weighting: str, n: int, robust: bool, eff: float,
-               n_starts=4, max_steps=64, rtol=1e-8) -> GMWMFit:
+def fits_of_wv(
+    nu_star, layout: Layout, freq, weighting: str, n: int, robust: bool, eff: float, n_starts=4, max_steps=64, rtol=1e-8
+) -> GMWMFit:
     """Full :class:`GMWMFit` results (boundary flags, p-values, ...) of a batch of wavelet
     variances (B x J), the estimator's core vmapped: what ``fit_many`` returns for the series."""
     tau = scales(nu_star.shape[-1])
@@ -442,8 +452,20 @@ def bootstrap(
     wv = res.wv
     c = tuning_of(wv)
     l_est, l_kf, obj, conv, nu_star = bootstrap_core(
-        key, res.u, res.freq, c, layout, res.weighting, wv.n, wv.levels, wv.robust, wv.eff, b,
-        n_starts, max_steps, rtol,
+        key,
+        res.u,
+        res.freq,
+        c,
+        layout,
+        res.weighting,
+        wv.n,
+        wv.levels,
+        wv.robust,
+        wv.eff,
+        b,
+        n_starts,
+        max_steps,
+        rtol,
     )
     l_hat_est, l_hat_kf = links(layout, res.u, res.freq)
     intervals = bootstrap_intervals(layout, l_hat_est, l_hat_kf, l_est, l_kf, ~res.at_boundary, level, method)

@@ -169,9 +169,7 @@ def _newton(w2, valid, count, c2, a, lo, hi, ls0, max_iter):
     return ls, g, slope
 
 
-def biweight_scale(
-    w: Array, c: ArrayLike, a: ArrayLike, *, valid: Array | None = None, count: int | None = None
-) -> Array:
+def biweight_scale(w: Array, c: ArrayLike, a: ArrayLike, *, valid: Array | None = None, count: int | None = None) -> Array:
     """The biweight M-estimate of ``s = sigma^2`` of zero-mean coefficients ``w``: the largest
     root of ``g(s) = mean rho(w / sqrt s) - a``.
 
@@ -207,7 +205,5 @@ def biweight_scale(
     wide = jnp.float64(jnp.inf)
     ls, g, slope = _newton(w2, valid, count, c2, a, -wide, wide, ls_sub, _MAX_POLISH)
     converged = (jnp.abs(g) < 1e-9) & (slope < 0.0)
-    ls = jax.lax.cond(
-        converged, lambda: ls, lambda: _solve_bracketed(w2, valid, count, c2, a)[0]
-    )
+    ls = jax.lax.cond(converged, lambda: ls, lambda: _solve_bracketed(w2, valid, count, c2, a)[0])
     return jnp.exp(ls)

@@ -207,16 +207,33 @@ class Selection:
         """The JSON object of ``gmwm select --json``: the ranking, best first."""
         rank = []
         for r, i in enumerate(self.order, start=1):
-            rank.append({
-                "rank": r, "model": self.candidates[i], "wic": _num(self.wic[i]), "objective": _num(self.objective[i]),
-                "penalty": _num(self.penalty[i]), "optimism": _num(self.optimism[i]), "n_params": self.n_params[i],
-                "p_value": self.p_value[i], "degenerate": self.degenerate[i], "components": self.components[i],
-            })
+            rank.append(
+                {
+                    "rank": r,
+                    "model": self.candidates[i],
+                    "wic": _num(self.wic[i]),
+                    "objective": _num(self.objective[i]),
+                    "penalty": _num(self.penalty[i]),
+                    "optimism": _num(self.optimism[i]),
+                    "n_params": self.n_params[i],
+                    "p_value": self.p_value[i],
+                    "degenerate": self.degenerate[i],
+                    "components": self.components[i],
+                }
+            )
             if self.white_in_disguise and self.white_in_disguise[i]:  # a key only when there is something to say
                 rank[-1]["white_in_disguise"] = True
         return {
-            "best": self.best, "criterion": self.criterion, "B": self.b, "union": self.union, "freq": self.freq,
-            "n": self.n, "levels": self.levels, "weighting": self.weighting, "robust": self.robust, "ranking": rank,
+            "best": self.best,
+            "criterion": self.criterion,
+            "B": self.b,
+            "union": self.union,
+            "freq": self.freq,
+            "n": self.n,
+            "levels": self.levels,
+            "weighting": self.weighting,
+            "robust": self.robust,
+            "ranking": rank,
         }
 
 
@@ -275,14 +292,31 @@ def candidates_core(u_all, obj_all, nu_hat, tau, whiten, freq, layout, eq, count
 
     p_value, trace, charge, edge, lk = jax.lax.map(per_candidate, (u_c, obj_c, mask_c), batch_size=8)
     z = jax.scipy.special.ndtri(0.5 + 0.5 * level)
-    return dict(u=u_c, objective=obj_c, mask=mask_c, p_value=p_value, trace=trace, charge=charge,
-                at_boundary=edge, links=lk, z=z)
+    return dict(
+        u=u_c, objective=obj_c, mask=mask_c, p_value=p_value, trace=trace, charge=charge, at_boundary=edge, links=lk, z=z
+    )
 
 
-@partial(jax.jit, static_argnames=("layout", "eq", "counts", "weighting", "n", "levels", "robust", "eff", "b",
-                                   "n_starts", "max_steps", "rtol"))
-def _bootstrap_optimism(key, u_union, whiten, c, layout, eq, counts, weighting, n, levels, robust, eff, b, n_starts,
-                        max_steps, rtol):
+@partial(
+    jax.jit,
+    static_argnames=(
+        "layout",
+        "eq",
+        "counts",
+        "weighting",
+        "n",
+        "levels",
+        "robust",
+        "eff",
+        "b",
+        "n_starts",
+        "max_steps",
+        "rtol",
+    ),
+)
+def _bootstrap_optimism(
+    key, u_union, whiten, c, layout, eq, counts, weighting, n, levels, robust, eff, b, n_starts, max_steps, rtol
+):
     """``2 tr(Omega Cov*(nu(theta*_M), nu*))`` for every candidate M, from ``b`` series simulated at
     the union's fit and refitted (all sub-models) as one vmapped batch."""
     model = NoiseModel(layout.components(u_union))
@@ -355,14 +389,29 @@ def select(
     counts = tuple(tuple(float(cand.count(k)) for k in PROCESSES) for cand in cands)
     # the union's fit (all its sub-models) is the estimator's own compiled core, shared with gmwm fit
     core, whiten, _ = fit_core(wv.nu2, wv.scales, layout, weighting, n_starts, max_steps, rtol, wv.n, wv.eff)
-    out = candidates_core(core.u, core.objective, wv.nu2, wv.scales, whiten, f, layout, eq, counts, wv.n, wv.eff,
-                           level)
+    out = candidates_core(core.u, core.objective, wv.nu2, wv.scales, whiten, f, layout, eq, counts, wv.n, wv.eff, level)
     trace = out["trace"]
     if criterion == "bootstrap":
         if isinstance(key, int):
             key = jax.random.key(key)
-        trace = _bootstrap_optimism(key, core.u[-1], whiten, c, layout, eq, counts, weighting, wv.n, wv.levels,
-                                    wv.robust, wv.eff, b, n_starts, max_steps, rtol)
+        trace = _bootstrap_optimism(
+            key,
+            core.u[-1],
+            whiten,
+            c,
+            layout,
+            eq,
+            counts,
+            weighting,
+            wv.n,
+            wv.levels,
+            wv.robust,
+            wv.eff,
+            b,
+            n_starts,
+            max_steps,
+            rtol,
+        )
     optimism = trace + out["charge"]
     return _rank(cands, out, optimism, criterion, union, float(freq), wv, weighting, b if criterion == "bootstrap" else None)
 
@@ -404,8 +453,15 @@ def _rank(cands, out, optimism, criterion, union, freq, wv, weighting, b) -> Sel
         for k, comp in enumerate(model_comps):
             if not mask[k]:
                 continue
-            entry = {"kind": comp.kind, "estimated": {}, "kf": {}, "units": dict(comp.kf_units), "at_boundary": edge[k],
-                     "ci": {}, "estimated_ci": {}}
+            entry = {
+                "kind": comp.kind,
+                "estimated": {},
+                "kf": {},
+                "units": dict(comp.kf_units),
+                "at_boundary": edge[k],
+                "ci": {},
+                "estimated_ci": {},
+            }
             for j, (owner, name) in enumerate(est_names):
                 if owner == k:
                     entry["estimated"][name] = float(getattr(comp, name))
@@ -419,13 +475,30 @@ def _rank(cands, out, optimism, criterion, union, freq, wv, weighting, b) -> Sel
             comps.append(entry)
         comps_all.append(comps)
     # A GM faster than two sampling intervals only fits the first (filtered) scales: never preferred
-    disguised = [any(c["kind"] == "GM" and not c["at_boundary"] and c["kf"]["tau"] < MIN_GM_TAU_SAMPLES / freq
-                     for c in comps) for comps in comps_all]
+    disguised = [
+        any(c["kind"] == "GM" and not c["at_boundary"] and c["kf"]["tau"] < MIN_GM_TAU_SAMPLES / freq for c in comps)
+        for comps in comps_all
+    ]
     order = sorted(order, key=lambda i: disguised[i])  # stable: the WIC order within each group
     return Selection(
-        candidates=names, n_params=p, objective=obj, optimism=opt, penalty=pen, wic=wic, p_value=pv,
-        degenerate=degenerate, order=order, components=comps_all, criterion=criterion, union="+".join(union),
-        freq=freq, n=wv.n, levels=wv.levels, weighting=weighting, robust=wv.robust, b=b,
+        candidates=names,
+        n_params=p,
+        objective=obj,
+        optimism=opt,
+        penalty=pen,
+        wic=wic,
+        p_value=pv,
+        degenerate=degenerate,
+        order=order,
+        components=comps_all,
+        criterion=criterion,
+        union="+".join(union),
+        freq=freq,
+        n=wv.n,
+        levels=wv.levels,
+        weighting=weighting,
+        robust=wv.robust,
+        b=b,
         white_in_disguise=disguised,
     )
 

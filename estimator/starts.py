@@ -94,9 +94,7 @@ def _support_ls(a: Float[Array, "J K"], b: Float[Array, " J"], s: Bool[Array, " 
     return z, feasible, resid @ resid
 
 
-def nnls_all_submodels(
-    a: Float[Array, "J K"], b: Float[Array, " J"]
-) -> tuple[Float[Array, "M K"], Float[Array, " M"]]:
+def nnls_all_submodels(a: Float[Array, "J K"], b: Float[Array, " J"]) -> tuple[Float[Array, "M K"], Float[Array, " M"]]:
     """``min_{z >= 0, supp z in M} |b - A z|^2`` for every non-empty sub-model ``M`` (masks in
     the order of :func:`subsets`), exact, by enumeration of the supports."""
     k = a.shape[1]

@@ -106,9 +106,7 @@ def _pyramid_levels(xc: Array, levels: int, per_level):
     out = []
     for j in range(1, levels + 1):
         m = 2 ** (j - 1)
-        s_next = jax.lax.reduce_window(
-            s, jnp.zeros((), s.dtype), jax.lax.add, (2,), (1,), [(0, m)], window_dilation=(m,)
-        )
+        s_next = jax.lax.reduce_window(s, jnp.zeros((), s.dtype), jax.lax.add, (2,), (1,), [(0, m)], window_dilation=(m,))
         valid_len -= m
         out.append(per_level(s_next - 2.0 * s, t < valid_len, valid_len))
         s = s_next

@@ -35,10 +35,13 @@ def build_parser() -> argparse.ArgumentParser:
     sim_cmd.add_parsers(sub)
     validate_cmd.add_parser(sub)
     from app import add_parser as add_app_parser  # gmwm app: the web app (Shiny imported only when it runs)
+
     add_app_parser(sub)
     from faces import bench_cmd
+
     bench_cmd.add_parser(sub)
     from faces import plan_cmd
+
     plan_cmd.add_parser(sub)
     return parser
 

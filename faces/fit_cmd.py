@@ -27,8 +27,11 @@ def add_parser(sub) -> None:
     p = sub.add_parser("fit", help="GMWM fit of a noise model to one column of a CSV/text file (or of several, jointly)")
     add_input_arguments(p, many=True)
     p.add_argument("--freq", type=float, required=True, help="sampling frequency in Hz")
-    p.add_argument("--model", required=True, help="e.g. WN+GM+RW (the registered processes: WN, QN, GM, RW, DR, ...; "
-                                                    "GM may repeat; a bad term lists them all)")
+    p.add_argument(
+        "--model",
+        required=True,
+        help="e.g. WN+GM+RW (the registered processes: WN, QN, GM, RW, DR, ...; GM may repeat; a bad term lists them all)",
+    )
     p.add_argument("--robust", action="store_true", help="robust (Tukey biweight) wavelet variance")
     p.add_argument("--eff", type=float, default=0.6, help="Gaussian efficiency of the robust estimator")
     p.add_argument("--weighting", default="diag", choices=["diag", "full"])
@@ -37,17 +40,33 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="print exactly one JSON object")
     p.add_argument("--out", default=None, metavar="FILE", help="also write the JSON object to FILE (atomically)")
     p.add_argument("--plot", default=None, metavar="PNG", help="empirical WV with CI, the fit and each component")
-    p.add_argument("--ci", default=None, choices=["asymptotic", "bootstrap"],
-                   help="95%% confidence intervals of every parameter: delta method or parametric bootstrap")
+    p.add_argument(
+        "--ci",
+        default=None,
+        choices=["asymptotic", "bootstrap"],
+        help="95%% confidence intervals of every parameter: delta method or parametric bootstrap",
+    )
     p.add_argument("--B", type=int, default=None, help="bootstrap replications with --ci bootstrap (default 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap simulations (default 0)")
-    p.add_argument("--method", default="gmwm", choices=["gmwm", "mle"],
-                   help="gmwm (default) or mle: Whittle maximum likelihood of the differences, started from GMWM")
-    p.add_argument("--chain", default=None, metavar="SPEC",
-                   help="fit through the signal chain of the --column channel, from an IMU spec file, a library "
-                        "grade or a dataset's truth.json (its filter and decimation; see sim/chain.py)")
-    p.add_argument("--scales", default=None, metavar="JMIN:JMAX",
-                   help="fit the levels JMIN..JMAX only (e.g. 3:18: drop the scales an output filter shapes)")
+    p.add_argument(
+        "--method",
+        default="gmwm",
+        choices=["gmwm", "mle"],
+        help="gmwm (default) or mle: Whittle maximum likelihood of the differences, started from GMWM",
+    )
+    p.add_argument(
+        "--chain",
+        default=None,
+        metavar="SPEC",
+        help="fit through the signal chain of the --column channel, from an IMU spec file, a library "
+        "grade or a dataset's truth.json (its filter and decimation; see sim/chain.py)",
+    )
+    p.add_argument(
+        "--scales",
+        default=None,
+        metavar="JMIN:JMAX",
+        help="fit the levels JMIN..JMAX only (e.g. 3:18: drop the scales an output filter shapes)",
+    )
     p.set_defaults(func=run)
 
 
@@ -80,8 +99,11 @@ def summary(result, unit: str, d: dict | None = None) -> str:
             report.gof_text(d),
         ]
         + ([inf_line] if inf_line else [])
-        + ([f"through the chain: decimation {d['chain']['decimation']}, filter {d['chain'].get('filter', {})}"]
-           if "chain" in d else [])
+        + (
+            [f"through the chain: decimation {d['chain']['decimation']}, filter {d['chain'].get('filter', {})}"]
+            if "chain" in d
+            else []
+        )
         + ([f"scales: levels {d['scales'][0]}..{d['scales'][1]}"] if "scales" in d else [])
         + [f"note: {n.replace('◇', unit)}" for n in d.get("notes", [])]
     )
@@ -90,11 +112,16 @@ def summary(result, unit: str, d: dict | None = None) -> str:
 def not_converged_reason(obj: dict, max_steps: int = 64) -> str:
     """Why a fit (its JSON object) is not declared converged, for a line on stderr."""
     steps = obj["num_steps"]
-    why = (f"Levenberg-Marquardt reached its step limit ({steps} of {max_steps})" if steps >= max_steps else
-           f"Levenberg-Marquardt stopped after {steps} steps without meeting its tolerance, and a Gauss-Newton "
-           "step would still lower the objective by more than 1e-8 of it")
-    return (f"the {obj['model']} fit did not converge: {why}; its estimates are the best point reached. "
-            "Fewer GM terms (or a longer recording) usually converge; compare with `gmwm select`.")
+    why = (
+        f"Levenberg-Marquardt reached its step limit ({steps} of {max_steps})"
+        if steps >= max_steps
+        else f"Levenberg-Marquardt stopped after {steps} steps without meeting its tolerance, and a Gauss-Newton "
+        "step would still lower the objective by more than 1e-8 of it"
+    )
+    return (
+        f"the {obj['model']} fit did not converge: {why}; its estimates are the best point reached. "
+        "Fewer GM terms (or a longer recording) usually converge; compare with `gmwm select`."
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -140,18 +167,37 @@ def run(args: argparse.Namespace) -> int:
 
         from estimator.gmwm import fit
 
-        start = fit(jnp.asarray(values), args.model, args.freq, robust=args.robust, eff=args.eff,
-                    weighting=args.weighting, levels=args.levels)
+        start = fit(
+            jnp.asarray(values),
+            args.model,
+            args.freq,
+            robust=args.robust,
+            eff=args.eff,
+            weighting=args.weighting,
+            levels=args.levels,
+        )
         bar.close()
         return _run_mle(args, values, start)
     from faces.programs import fit
 
     bar.step(f"fitting {args.model} to N = {values.shape[0]} (all {2 ** len(parse_model(args.model)) - 1} sub-models)")
     if chain is None and args.scales is None:
-        result, obj = fit_with_intervals(values, args.model, args.freq, robust=args.robust, eff=args.eff,
-                                         weighting=args.weighting, levels=args.levels, ci=args.ci, b=n_boot,
-                                         seed=args.seed, file=str(args.file), column=args.column,
-                                         progress=bar.step, fit=fit)
+        result, obj = fit_with_intervals(
+            values,
+            args.model,
+            args.freq,
+            robust=args.robust,
+            eff=args.eff,
+            weighting=args.weighting,
+            levels=args.levels,
+            ci=args.ci,
+            b=n_boot,
+            seed=args.seed,
+            file=str(args.file),
+            column=args.column,
+            progress=bar.step,
+            fit=fit,
+        )
     else:
         result, obj = _fit_through_chain(args, values, chain)
     from estimator.chain import honest_notes, lag_one
@@ -183,8 +229,17 @@ def _fit_through_chain(args, values, chain):
     from estimator.gmwm import fit
     from estimator.report import add_intervals as add
 
-    result = fit(jnp.asarray(values), args.model, args.freq, robust=args.robust, eff=args.eff,
-                 weighting=args.weighting, levels=args.levels, chain=chain, scales=args.scales)
+    result = fit(
+        jnp.asarray(values),
+        args.model,
+        args.freq,
+        robust=args.robust,
+        eff=args.eff,
+        weighting=args.weighting,
+        levels=args.levels,
+        chain=chain,
+        scales=args.scales,
+    )
     obj = result.to_dict() | {"file": str(args.file), "column": args.column}
     j0 = int(round(float(jnp.log2(result.wv.scales[0]))))
     obj["scales"] = [j0, j0 + result.wv.levels - 1]
@@ -223,13 +278,17 @@ def _run_mle(args, values, start) -> int:
         for name, value in c["kf"].items():
             rows.append([c["kind"], name, f"{value:.6e}" + note, c["units"][name].replace("◇", args.unit)])
             note = ""
-    print("\n".join([
-        f"Whittle ML fit of {obj['model']} at {obj['freq']:g} Hz, N = {obj['n']} (started from GMWM)",
-        "",
-        "Kalman-filter parameters",
-        table(["term", "parameter", "value", "unit"], rows),
-        "",
-        f"objective {obj['objective']:.6f} per sample; {'converged' if obj['converged'] else 'NOT converged'} "
-        f"in {obj['num_steps']} steps",
-    ]))
+    print(
+        "\n".join(
+            [
+                f"Whittle ML fit of {obj['model']} at {obj['freq']:g} Hz, N = {obj['n']} (started from GMWM)",
+                "",
+                "Kalman-filter parameters",
+                table(["term", "parameter", "value", "unit"], rows),
+                "",
+                f"objective {obj['objective']:.6f} per sample; {'converged' if obj['converged'] else 'NOT converged'} "
+                f"in {obj['num_steps']} steps",
+            ]
+        )
+    )
     return 0

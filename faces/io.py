@@ -22,9 +22,12 @@ def add_input_arguments(p, many: bool = False) -> None:
         p.add_argument("file", nargs="+", help="one recording, or several recordings (replicates) fitted jointly")
     else:
         p.add_argument("file")
-    p.add_argument("--column", default=None,
-                   help="header name or 0-based index (default: the only column, else the first that is not a "
-                        "time stamp: t, time, timestamp or a constant step)")
+    p.add_argument(
+        "--column",
+        default=None,
+        help="header name or 0-based index (default: the only column, else the first that is not a "
+        "time stamp: t, time, timestamp or a constant step)",
+    )
     p.add_argument("--sep", default="comma", choices=list(SEPARATORS))
     p.add_argument("--no-header", action="store_true", help="the file has no header row")
 
@@ -45,8 +48,9 @@ def _open_text(path: Path):
     return open(path, encoding="utf-8", newline="")
 
 
-def read_column(path: str | Path, column: str | int | None = None, *, sep: str | None = ",",
-                header: bool = True) -> list[float]:
+def read_column(
+    path: str | Path, column: str | int | None = None, *, sep: str | None = ",", header: bool = True
+) -> list[float]:
     """One numeric column of a CSV/text file (``.gz`` allowed), as floats.
 
     ``column`` is a header name or a 0-based index (default: the first column). A cell that is
@@ -76,9 +80,7 @@ def read_column(path: str | Path, column: str | int | None = None, *, sep: str |
             try:
                 v = float(cell)
             except ValueError:
-                raise ValueError(
-                    f"{path}: row {lineno}, column {_label(names, idx)}: {cell!r} is not a number"
-                ) from None
+                raise ValueError(f"{path}: row {lineno}, column {_label(names, idx)}: {cell!r} is not a number") from None
             if not math.isfinite(v):
                 raise ValueError(f"{path}: row {lineno}, column {_label(names, idx)}: {cell!r} is not finite")
             values.append(v)
@@ -141,8 +143,7 @@ def read_input_array(args):
     return read_input(args)
 
 
-def read_column_array(path: str | Path, column: str | int | None = None, *, sep: str | None = ",",
-                      header: bool = True):
+def read_column_array(path: str | Path, column: str | int | None = None, *, sep: str | None = ",", header: bool = True):
     """:func:`read_column` as a float64 numpy array, parsed by numpy's C reader (``np.loadtxt``).
 
     Same values and same errors as :func:`read_column`: the header (or, without one, the first data

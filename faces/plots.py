@@ -15,8 +15,7 @@ def plot_wv(wv, path, *, freq=None, title="", fits=None):
 
     x = [float(t) / freq for t in wv.scales] if freq else [float(t) for t in wv.scales]
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    ax.fill_between(x, [float(v) for v in wv.ci_low], [float(v) for v in wv.ci_high], alpha=0.25,
-                    label="95% CI")
+    ax.fill_between(x, [float(v) for v in wv.ci_low], [float(v) for v in wv.ci_high], alpha=0.25, label="95% CI")
     ax.loglog(x, [float(v) for v in wv.nu2], "o-", ms=3, label="robust WV" if wv.robust else "classic WV")
     for i, (label, theory) in enumerate((fits or {}).items()):
         ax.loglog(x, [float(v) for v in theory], "-" if i == 0 else ":", lw=2 if i == 0 else 1.2, label=label)

@@ -78,8 +78,7 @@ def _machine_fingerprint() -> str:
 
     dev = jax.devices()[0]
     client = dev.client
-    parts = [platform.machine(), client.platform, str(client.platform_version), dev.device_kind,
-             str(len(jax.devices()))]
+    parts = [platform.machine(), client.platform, str(client.platform_version), dev.device_kind, str(len(jax.devices()))]
     return hashlib.sha256("|".join(parts).encode()).hexdigest()
 
 

@@ -30,8 +30,14 @@ class Stages:
 
         force = os.environ.get("GMWM_PROGRESS")
         disable = None if force is None else force in ("0", "", "off", "no")
-        self._bar = tqdm(total=total, desc=desc, file=sys.stderr, disable=disable, leave=False,
-                         bar_format="{desc} [{n}/{total}, {elapsed}]")
+        self._bar = tqdm(
+            total=total,
+            desc=desc,
+            file=sys.stderr,
+            disable=disable,
+            leave=False,
+            bar_format="{desc} [{n}/{total}, {elapsed}]",
+        )
         self._desc = desc
         self._started = False
         self._stop = threading.Event()

@@ -43,8 +43,10 @@ def run_default(n: int, seed: int) -> int:
     scene = load_scene(DEFAULT_SCENE)
     signals = true_signals(scene, freq, n)
     noise = draw_noise(spec, freq, n, jax.random.key(seed))
-    print(f"scene {scene.name} ({scene.description}): {signals.path} path, {n} samples at {freq:g} Hz; "
-          f"true signal {', '.join(f'{c}={v:g}' for c, v in zip(CHANNELS, signals.values[0, 0], strict=True))}")
+    print(
+        f"scene {scene.name} ({scene.description}): {signals.path} path, {n} samples at {freq:g} Hz; "
+        f"true signal {', '.join(f'{c}={v:g}' for c, v in zip(CHANNELS, signals.values[0, 0], strict=True))}"
+    )
     for name in ("gyro_x", "accel_z"):
         c = CHANNELS.index(name)
         x = jnp.asarray(signals.of(0)[:, c]) + noise[c]
@@ -57,21 +59,37 @@ def run_default(n: int, seed: int) -> int:
         print(table(["term", "discrete", "KF", "value", "unit"], kf_rows(model, freq, unit)))
         print()
         rows = [
-            [f"{int(t)}", f"{float(t) / freq:.4g}", f"{float(th):.5e}", f"{float(e):.5e}",
-             f"[{float(lo):.4e}, {float(hi):.4e}]", "yes" if lo <= th <= hi else "no"]
+            [
+                f"{int(t)}",
+                f"{float(t) / freq:.4g}",
+                f"{float(th):.5e}",
+                f"{float(e):.5e}",
+                f"[{float(lo):.4e}, {float(hi):.4e}]",
+                "yes" if lo <= th <= hi else "no",
+            ]
             for t, th, e, lo, hi in zip(wv.scales, theory, wv.nu2, wv.ci_low, wv.ci_high, strict=True)
         ]
         print(table(["tau", "tau [s]", "theoretical nu2", "empirical nu2", "95% CI", "in CI"], rows))
         inside = float(jnp.mean((wv.ci_low <= theory) & (theory <= wv.ci_high)))
         print(f"theoretical WV inside the empirical 95% CI at {inside:.0%} of {wv.scales.size} scales")
         res = fit(wv, model.spec, freq)
-        print(f"\nGMWM fit of {model.spec}: objective {float(res.objective):.3f} on {res.dof} dof, "
-              f"p-value {float(res.p_value):.3g}, {'converged' if bool(res.converged) else 'NOT converged'}")
+        print(
+            f"\nGMWM fit of {model.spec}: objective {float(res.objective):.3f} on {res.dof} dof, "
+            f"p-value {float(res.p_value):.3g}, {'converged' if bool(res.converged) else 'NOT converged'}"
+        )
         rows = []
         for comp, true_kf, est_kf in zip(res.model.components, model.to_continuous(freq), res.kf(), strict=True):
             for key, value in true_kf.items():
                 est = float(est_kf[key])
-                rows.append([comp.kind, key, f"{float(value):.5g}", f"{est:.5g}", f"{est / float(value) - 1:+.1%}",
-                             comp.kf_units[key].replace("◇", unit)])
+                rows.append(
+                    [
+                        comp.kind,
+                        key,
+                        f"{float(value):.5g}",
+                        f"{est:.5g}",
+                        f"{est / float(value) - 1:+.1%}",
+                        comp.kf_units[key].replace("◇", unit),
+                    ]
+                )
         print(table(["term", "KF", "true", "estimated", "error", "unit"], rows))
     return 0

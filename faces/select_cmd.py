@@ -12,12 +12,19 @@ def add_parser(sub) -> None:
     p = sub.add_parser("select", help="choose a noise model by the Wavelet Information Criterion (WIC)")
     add_input_arguments(p)
     p.add_argument("--freq", type=float, required=True, help="sampling frequency in Hz")
-    p.add_argument("--candidates", default=None,
-                   help="comma-separated models, e.g. WN+RW,WN+GM+RW (default: every subset of the registered "
-                        "processes, {WN, QN, RW, DR, up to --max-gm GM})")
+    p.add_argument(
+        "--candidates",
+        default=None,
+        help="comma-separated models, e.g. WN+RW,WN+GM+RW (default: every subset of the registered "
+        "processes, {WN, QN, RW, DR, up to --max-gm GM})",
+    )
     p.add_argument("--max-gm", type=int, default=3, help="most GM terms in the default candidate set (default 3)")
-    p.add_argument("--criterion", default="asymptotic", choices=["asymptotic", "bootstrap"],
-                   help="how the WIC's optimism is estimated (default asymptotic)")
+    p.add_argument(
+        "--criterion",
+        default="asymptotic",
+        choices=["asymptotic", "bootstrap"],
+        help="how the WIC's optimism is estimated (default asymptotic)",
+    )
     p.add_argument("--B", type=int, default=None, help="bootstrap replications with --criterion bootstrap (default 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap simulations (default 0)")
     p.add_argument("--robust", action="store_true", help="robust (Tukey biweight) wavelet variance")
@@ -78,8 +85,19 @@ def run(args: argparse.Namespace) -> int:
 
     what = f"{len(cands)} candidates" if cands is not None else f"the default candidates (max {args.max_gm} GM)"
     bar.step(f"fitting {what} to N = {values.shape[0]}, {args.criterion} criterion")
-    sel = select(jnp.asarray(values), args.freq, cands, criterion=args.criterion, b=n_boot, key=args.seed,
-                 max_gm=args.max_gm, robust=args.robust, eff=args.eff, weighting=args.weighting, levels=args.levels)
+    sel = select(
+        jnp.asarray(values),
+        args.freq,
+        cands,
+        criterion=args.criterion,
+        b=n_boot,
+        key=args.seed,
+        max_gm=args.max_gm,
+        robust=args.robust,
+        eff=args.eff,
+        weighting=args.weighting,
+        levels=args.levels,
+    )
     obj = sel.to_dict() | {"file": str(args.file), "column": args.column}
     from estimator.chain import lag_one, output_filter_note
 

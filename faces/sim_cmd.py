@@ -51,9 +51,12 @@ def add_parsers(sub) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="dataset folder (created)")
     p.add_argument("--format", default="auto", help="csv, npz or csv,npz (auto: csv up to 2e6 samples, else npz)")
     p.add_argument("--clean", action="store_true", help="also write the noise-free signal")
-    p.add_argument("--force", action="store_true",
-                   help="replace an existing dataset in --out whole (its files are removed; the folder is swapped "
-                        "in one step once the new dataset is complete)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an existing dataset in --out whole (its files are removed; the folder is swapped "
+        "in one step once the new dataset is complete)",
+    )
     p.add_argument("--latency", type=float, default=0.0, help="IMU output delay in s (MuJoCo sensor delay; dynamic scenes)")
     p.add_argument(
         "--hold", type=float, default=0.0, help="sample-and-hold period in s (MuJoCo sensor interval; dynamic scenes)"
@@ -151,8 +154,17 @@ def _simulate(
 
     with staged_dir(out, replace=force) as tmp:  # the folder is the old dataset or the new one, never a mix
         truth = generate(
-            tmp, scene=loaded, imu=spec, freq=freq, n=n, seed=seed, formats=formats, clean=clean,
-            progress=n >= 200_000, signals=signals, provenance=provenance,
+            tmp,
+            scene=loaded,
+            imu=spec,
+            freq=freq,
+            n=n,
+            seed=seed,
+            formats=formats,
+            clean=clean,
+            progress=n >= 200_000,
+            signals=signals,
+            provenance=provenance,
         )
     sc = truth["scene"]
     print(
@@ -167,9 +179,7 @@ def _simulate(
 def run_simulate(args: argparse.Namespace) -> int:
     from sim.sources import prepare
 
-    drive = prepare(
-        args.control, args.trajectory, settle=args.settle, perturb=args.perturb, kp=args.kp, kd=args.kd
-    )
+    drive = prepare(args.control, args.trajectory, settle=args.settle, perturb=args.perturb, kp=args.kp, kd=args.kd)
     scene = args.scene
     if scene is None:
         from sim.trajectory import rig_spec
@@ -179,8 +189,20 @@ def run_simulate(args: argparse.Namespace) -> int:
         raise ValueError("--latency and --hold apply to a stepped simulation, not to --trajectory (kinematic)")
     opts = {"imu_sites": args.imu_site, "keyframe": args.keyframe, "timestep": args.timestep}
     return _simulate(
-        Path(args.out), scene, args.imu, args.freq, args.duration, args.n, args.seed, args.format, args.clean,
-        args.latency, args.hold, scene_opts=opts, drive=drive, force=args.force,
+        Path(args.out),
+        scene,
+        args.imu,
+        args.freq,
+        args.duration,
+        args.n,
+        args.seed,
+        args.format,
+        args.clean,
+        args.latency,
+        args.hold,
+        scene_opts=opts,
+        drive=drive,
+        force=args.force,
     )
 
 
@@ -204,5 +226,6 @@ def run_datasets_generate(args: argparse.Namespace) -> int:
     if args.name not in library_grades():
         raise ValueError(f"unknown dataset {args.name!r}; the library has {', '.join(library_grades())}")
     out = Path(args.out) if args.out else Path("datasets") / args.name
-    return _simulate(out, "static_bench", args.name, None, args.duration, None, args.seed, args.format, False,
-                     force=args.force)
+    return _simulate(
+        out, "static_bench", args.name, None, args.duration, None, args.seed, args.format, False, force=args.force
+    )

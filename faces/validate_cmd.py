@@ -62,8 +62,9 @@ def run(args: argparse.Namespace) -> int:
         mesh = replication_mesh()
     enable_compile_cache()
     out = Path(args.out)
-    res = run_study(study, out, progress=args.process_id == 0, resume=not args.no_resume, mesh=mesh,
-                    batch_elements=batch_elements)
+    res = run_study(
+        study, out, progress=args.process_id == 0, resume=not args.no_resume, mesh=mesh, batch_elements=batch_elements
+    )
     if args.process_id != 0:
         return 0 if res.passed else 1
     folder = write_report(res, out, figures=not args.no_figures)

@@ -38,14 +38,26 @@ def run(args: argparse.Namespace) -> int:
             row["tau_s"] = float(tau) / args.freq
         rows.append(row)
     if args.json:
-        print(dumps({"file": str(args.file), "column": args.column, "n": wv.n, "robust": wv.robust,
-                     "eff": wv.eff, "freq": args.freq, "levels": rows}))
+        print(
+            dumps(
+                {
+                    "file": str(args.file),
+                    "column": args.column,
+                    "n": wv.n,
+                    "robust": wv.robust,
+                    "eff": wv.eff,
+                    "freq": args.freq,
+                    "levels": rows,
+                }
+            )
+        )
     else:
         from faces.report import table
 
         heads = ["tau"] + (["tau [s]"] if args.freq else []) + ["nu2", "95% CI low", "95% CI high", "M_j"]
         body = [
-            [str(r["tau"])] + ([f"{r['tau_s']:.6g}"] if args.freq else [])
+            [str(r["tau"])]
+            + ([f"{r['tau_s']:.6g}"] if args.freq else [])
             + [f"{r['nu2']:.6e}", f"{r['ci_low']:.6e}", f"{r['ci_high']:.6e}", str(r["n_coef"])]
             for r in rows
         ]

@@ -61,8 +61,9 @@ class ChannelSpec:
     def active_terms(self) -> tuple[tuple[str, dict[str, float]], ...]:
         """The terms with a non-zero amplitude: a zero term is not drawn (a process's ``kf_positive``
         parameters, GM's tau, are not amplitudes)."""
-        return tuple((k, p) for k, p in self.terms
-                     if any(v != 0 for name, v in p.items() if name not in PROCESSES[k].kf_positive))
+        return tuple(
+            (k, p) for k, p in self.terms if any(v != 0 for name, v in p.items() if name not in PROCESSES[k].kf_positive)
+        )
 
     def noise_model(self, freq: float) -> NoiseModel | None:
         """The discrete model at ``freq`` of the active terms; ``None`` when the channel is noise-free."""
@@ -120,9 +121,11 @@ class IMUSpec:
 def _chain_truth(c: ChannelSpec, freq: float) -> dict:
     """The chain and the discrete parameters actually drawn, at the internal rate."""
     model = c.noise_model(c.chain.internal_freq)
-    discrete = [] if model is None else [
-        {"kind": comp.kind, **{k: float(v) for k, v in comp.params.items()}} for comp in model.components
-    ]
+    discrete = (
+        []
+        if model is None
+        else [{"kind": comp.kind, **{k: float(v) for k, v in comp.params.items()}} for comp in model.components]
+    )
     return {"chain": c.chain.to_dict(freq), "discrete_internal": discrete}
 
 

@@ -32,9 +32,7 @@ def channel_models(spec: IMUSpec, freq: float) -> tuple[NoiseModel | None, ...]:
     return tuple(spec.channel(name).noise_model(freq) for name in CHANNELS)
 
 
-def draw_noise(
-    spec: IMUSpec, freq: float, n: int, key: PRNGKeyArray, *, imu: int = 0, signal=None
-) -> Float[Array, "6 n"]:
+def draw_noise(spec: IMUSpec, freq: float, n: int, key: PRNGKeyArray, *, imu: int = 0, signal=None) -> Float[Array, "6 n"]:
     """The six channels' noise, ``(6, n)`` in :data:`CHANNELS` order, for IMU number ``imu``;
     with ``signal`` (the IMU's true ``(n, 6)`` or constant ``(1, 6)`` readings) the measured
     signal, true plus noise."""

@@ -342,9 +342,7 @@ def _from_model(model, imus, latency, hold, imu_sites, keyframe, timestep) -> Sc
 
     where = "MjModel"
     if imu_sites:
-        raise ValueError(
-            "an MjModel cannot take new sensors (imu_sites); pass its MjSpec or MJCF file to attach IMUs"
-        )
+        raise ValueError("an MjModel cannot take new sensors (imu_sites); pass its MjSpec or MJCF file to attach IMUs")
     if latency or hold:
         raise ValueError("an MjModel cannot take latency or hold (they resize the sensor history); pass its MjSpec")
     model = copy.copy(model)

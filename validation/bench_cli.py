@@ -51,8 +51,7 @@ def write_recording(path: Path, n: int, seed: int = 18) -> None:
     rng = np.random.default_rng(seed)
     x = 1e-2 * rng.standard_normal(n) + np.cumsum(1e-4 * rng.standard_normal(n))
     y = rng.standard_normal(n)
-    np.savetxt(path, np.c_[np.arange(n) / 100.0, x, y], delimiter=",", header="time,gyro_x,gyro_y",
-               comments="", fmt="%.9g")
+    np.savetxt(path, np.c_[np.arange(n) / 100.0, x, y], delimiter=",", header="time,gyro_x,gyro_y", comments="", fmt="%.9g")
 
 
 def _run(tree: Path, file: Path, cache: Path) -> tuple[float, float, str]:
@@ -141,8 +140,9 @@ print(json.dumps({"t_first": t_first, "stages": stages, "cpu": cpu, "how": how})
 def stage_run(mode: str, file: Path, cache: Path, tree: Path = ROOT) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), GMWM_CACHE_DIR=str(cache))
     t_spawn = time.time()
-    proc = subprocess.run([sys.executable, "-c", STAGE_SCRIPT, mode, str(file)], cwd=tree, env=env,
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-c", STAGE_SCRIPT, mode, str(file)], cwd=tree, env=env, capture_output=True, text=True
+    )
     if proc.returncode != 0:
         raise RuntimeError(f"stage script ({mode}) failed: {proc.stderr[-2000:]}")
     res = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -220,8 +220,7 @@ def main(argv=None) -> str:
     for k in trees:
         for label, xs in (("warm", times[k]), ("empty", cold[k])):
             w, c = med(xs, 0), med(xs, 1)
-            lines.append(f"| gmwm fit ({k}) | {label} | {w:.2f} | {c:.2f} | {args.r_cpu / c:.2f} | "
-                         f"{args.r_wall / w:.2f} |")
+            lines.append(f"| gmwm fit ({k}) | {label} | {w:.2f} | {c:.2f} | {args.r_cpu / c:.2f} | {args.r_wall / w:.2f} |")
     lines.append(f"| R gmwm() (quoted) | - | {args.r_wall:.2f} | {args.r_cpu:.2f} | 1 | 1 |")
     w_b, w_a = med(times["before"], 0), med(times["after"], 0)
     c_b, c_a = med(times["before"], 1), med(times["after"], 1)
@@ -242,8 +241,9 @@ def main(argv=None) -> str:
         cb, ca = stages["before"]["cpu"].get(name), stages["after"]["cpu"].get(name)
         lines.append(f"| {name} | {b:.3f} | {a:.3f} | {cb:.3f} | {ca:.3f} |")
     tot = {k: (sum(v["stages"].values()), sum(x for x in v["cpu"].values() if x == x)) for k, v in stages.items()}
-    lines.append(f"| total | {tot['before'][0]:.3f} | {tot['after'][0]:.3f} | {tot['before'][1]:.3f} | "
-                 f"{tot['after'][1]:.3f} |")
+    lines.append(
+        f"| total | {tot['before'][0]:.3f} | {tot['after'][0]:.3f} | {tot['before'][1]:.3f} | {tot['after'][1]:.3f} |"
+    )
     lines += ["", f"Fit program: before {stages['before']['how']}; after {stages['after']['how']}.", ""]
     return emit("\n".join(lines), args.out)
 

@@ -27,8 +27,14 @@ from validation.timing import best_warm_time, machine
 WN_GM_RW = ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-3, "tau": 2.0}, {"sqrt_q": 1e-3}], 400.0)
 SIX = (
     "WN+QN+GM+GM+RW+DR",
-    [{"sqrt_q": 1e-4}, {"Q": 1e-3}, {"sqrt_q": 1.4e-2, "tau": 0.05}, {"sqrt_q": 7.7e-4, "tau": 5.0},
-     {"sqrt_q": 3.5e-4}, {"omega": 1e-6}],
+    [
+        {"sqrt_q": 1e-4},
+        {"Q": 1e-3},
+        {"sqrt_q": 1.4e-2, "tau": 0.05},
+        {"sqrt_q": 7.7e-4, "tau": 5.0},
+        {"sqrt_q": 3.5e-4},
+        {"omega": 1e-6},
+    ],
     1000.0,
 )
 
@@ -51,8 +57,7 @@ def main(argv=None) -> str:
     lines = [
         "# GMWM fit benchmark",
         "",
-        f"Machine: {machine()}. "
-        f"Cold = first call in the process (compile + run); warm = best of {args.repeat}.",
+        f"Machine: {machine()}. Cold = first call in the process (compile + run); warm = best of {args.repeat}.",
         "",
         "| case | N | cold [s] | warm [s] | fits/s | objective | converged |",
         "|---|---:|---:|---:|---:|---:|---:|",
@@ -61,8 +66,10 @@ def main(argv=None) -> str:
     for (spec, kf, freq), n in ((WN_GM_RW, 2**20), (SIX, args.n_six)):
         x = NoiseModel.from_continuous(spec, kf, freq).simulate(key, n)
         cold, warm, res = _cold_warm(lambda x=x, spec=spec, freq=freq: fit(x, spec, freq), args.repeat)
-        lines.append(f"| fit {spec} | {n} | {cold:.2f} | {warm:.3f} | {1 / warm:.1f} | {float(res.objective):.3f} | "
-                     f"{bool(res.converged)} |")
+        lines.append(
+            f"| fit {spec} | {n} | {cold:.2f} | {warm:.3f} | {1 / warm:.1f} | {float(res.objective):.3f} | "
+            f"{bool(res.converged)} |"
+        )
     spec, kf, freq = WN_GM_RW
     model = NoiseModel.from_continuous(spec, kf, freq)
     n = 2**17
@@ -70,8 +77,10 @@ def main(argv=None) -> str:
     xs = jax.jit(jax.vmap(lambda k: model.simulate(k, n)))(keys)
     cold, warm, res = _cold_warm(lambda: fit_many(xs, spec, freq), args.repeat)
     rate = args.batch / warm
-    lines.append(f"| fit_many {spec}, B = {args.batch} | {n} | {cold:.2f} | {warm:.3f} | {rate:.1f} | "
-                 f"mean {float(jnp.mean(res.objective)):.3f} | {float(jnp.mean(res.converged)):.1%} |")
+    lines.append(
+        f"| fit_many {spec}, B = {args.batch} | {n} | {cold:.2f} | {warm:.3f} | {rate:.1f} | "
+        f"mean {float(jnp.mean(res.objective)):.3f} | {float(jnp.mean(res.converged)):.1%} |"
+    )
     loop = min(args.loop, args.batch)
     fit(xs[0], spec, freq)
     t = time.perf_counter()

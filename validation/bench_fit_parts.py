@@ -67,8 +67,7 @@ def main(argv=None) -> str:
     lines = [
         f"# Where a batch of fits spends its time: {spec}, B = {args.batch}, N = {n:,}",
         "",
-        f"Machine: {machine()}; warm, "
-        f"best of {args.repeat}.",
+        f"Machine: {machine()}; warm, best of {args.repeat}.",
         "",
         "| stage | time [s] | fits/s | share of fit_many |",
         "|---|---:|---:|---:|",

@@ -87,8 +87,10 @@ def main(argv=None) -> str:
     ]
     for name, res, same in rows:
         b, a = res["before"], res["after"]
-        lines.append(f"| gmwm {name} | {b[0]:.2f} | {a[0]:.2f} | {a[0] / (args.n / 1e6):.3f} | {b[1]:.1f} | "
-                     f"{a[1]:.1f} | {'yes' if same else 'NO'} |")
+        lines.append(
+            f"| gmwm {name} | {b[0]:.2f} | {a[0]:.2f} | {a[0] / (args.n / 1e6):.3f} | {b[1]:.1f} | "
+            f"{a[1]:.1f} | {'yes' if same else 'NO'} |"
+        )
     lines.append("")
     return emit("\n".join(lines), args.out)
 

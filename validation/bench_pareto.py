@@ -101,8 +101,9 @@ class Setting:
         return f"GMWM N=2^{self.log2n} J={self.levels} {wv} {self.weighting} starts={self.n_starts} {self.dtype}"
 
 
-def grid(lengths: list[int], base: int, variants: list[str], levels_drop: int = 3, allan: bool = True,
-         extras: bool = True) -> list[Setting]:
+def grid(
+    lengths: list[int], base: int, variants: list[str], levels_drop: int = 3, allan: bool = True, extras: bool = True
+) -> list[Setting]:
     """The default settings at every length, one-at-a-time variations at ``base``, and (``extras``)
     the cheapest and the most thorough corner: 1 start at the shortest length, full weighting at
     the longest."""
@@ -110,14 +111,16 @@ def grid(lengths: list[int], base: int, variants: list[str], levels_drop: int = 
     for v in variants:
         if v not in VARIANTS:
             raise ValueError(f"unknown variant {v!r}; expected some of {', '.join(VARIANTS)}")
-        out.append({
-            "levels": Setting(base, levels_drop=levels_drop),
-            "robust": Setting(base, robust=True),
-            "full": Setting(base, weighting="full"),
-            "starts1": Setting(base, n_starts=1),
-            "starts8": Setting(base, n_starts=8),
-            "f32": Setting(base, dtype="f32"),
-        }[v])
+        out.append(
+            {
+                "levels": Setting(base, levels_drop=levels_drop),
+                "robust": Setting(base, robust=True),
+                "full": Setting(base, weighting="full"),
+                "starts1": Setting(base, n_starts=1),
+                "starts8": Setting(base, n_starts=8),
+                "f32": Setting(base, dtype="f32"),
+            }[v]
+        )
     if extras and len(lengths) > 1:
         out += [Setting(min(lengths), n_starts=1), Setting(max(lengths), weighting="full")]
     if allan:
@@ -132,8 +135,10 @@ def grid(lengths: list[int], base: int, variants: list[str], levels_drop: int = 
 
 def study_for(log2n: int, reps: int, seed: int) -> Study:
     """The truth as a :class:`Study` (its parameter order and :func:`summarize` are reused)."""
-    return study_from_dict({"name": "pareto", "freqs": [FREQ], "samples": 2**log2n, "replications": reps,
-                            "seed": seed, "terms": TERMS}, origin="bench_pareto")
+    return study_from_dict(
+        {"name": "pareto", "freqs": [FREQ], "samples": 2**log2n, "replications": reps, "seed": seed, "terms": TERMS},
+        origin="bench_pareto",
+    )
 
 
 def _batches(study: Study, batch: int) -> list[tuple[jax.Array, int]]:
@@ -174,8 +179,7 @@ def _gmwm_batch(s: Setting, xb):
     if s.dtype == "f32":
         res = _f32_fit(s)(xb)
     else:
-        res = fit_many(xb, "WN+GM+RW", FREQ, robust=s.robust, weighting=s.weighting, levels=s.levels,
-                       n_starts=s.n_starts)
+        res = fit_many(xb, "WN+GM+RW", FREQ, robust=s.robust, weighting=s.weighting, levels=s.levels, n_starts=s.n_starts)
     kf = res.kf()
     return jax.block_until_ready((kf, res.converged, res.at_boundary, res.objective))
 
@@ -223,8 +227,15 @@ def run_setting(s: Setting, study: Study, batches) -> Row:
             converged.extend(bool(v) for v in conv[:size])
             boundary.extend([bool(b) for b in row] for row in edge[:size])
             objective.extend(float(v) for v in obj[:size])
-    fr = FreqResult(freq=FREQ, n=s.n, estimates=estimates, converged=converged, at_boundary=boundary,
-                    objective=objective, fit_seconds=sum(per_fit))
+    fr = FreqResult(
+        freq=FREQ,
+        n=s.n,
+        estimates=estimates,
+        converged=converged,
+        at_boundary=boundary,
+        objective=objective,
+        fit_seconds=sum(per_fit),
+    )
     return Row(s, statistics.median(per_fit), first_call, fr)
 
 
@@ -251,8 +262,8 @@ def markdown(rows: list[Row], studies: dict[int, Study], meta: dict) -> str:
     lines = [
         "# Run time against error: GMWM settings and the Allan slope fit",
         "",
-        f"Truth: WN+GM+RW gyro at {FREQ:g} Hz, " + ", ".join(
-            f"{label} {name} = {truth:g}" for _, label, name, truth in params)
+        f"Truth: WN+GM+RW gyro at {FREQ:g} Hz, "
+        + ", ".join(f"{label} {name} = {truth:g}" for _, label, name, truth in params)
         + " (continuous KF units: rad/s/√Hz, rad/s/√s, s; the gyro-mems study's part). "
         f"R = {meta['reps']} replications per setting, the same recordings for every setting at one length.",
         "",
@@ -262,27 +273,41 @@ def markdown(rows: list[Row], studies: dict[int, Study], meta: dict) -> str:
         "",
         f"Time per fit: the median over the warm batches ({meta['batch']} replications each: fit_many, or the Allan "
         "loop) of batch time / batch size. First call: tracing + compilation + one batch (the compile cost; "
-        + meta["cache"] + "). Relative RMSE ± its Monte Carlo SE (delta method). *Worst*: the largest relative "
+        + meta["cache"]
+        + "). Relative RMSE ± its Monte Carlo SE (delta method). *Worst*: the largest relative "
         "RMSE over the parameters, the error measure of the Pareto front (★: no other row is both at least as fast "
         "and at least as accurate). float32: the series is cast to float32 before the wavelet variance, whose "
         "pyramid runs in single precision (sums in float64); the fit stays in float64.",
         "",
-        "| setting | time per fit [ms] | first call [s] | " + " | ".join(f"{h} rel. RMSE" for h in heads)
+        "| setting | time per fit [ms] | first call [s] | "
+        + " | ".join(f"{h} rel. RMSE" for h in heads)
         + " | worst | converged | Pareto |",
         "|---|---:|---:|" + "---:|" * len(heads) + "---:|---:|:-:|",
     ]
     for r, s, w, f in zip(rows, sums, worst, front, strict=True):
         cells = [f"{p.rmse:.1%} ± {p.rmse_se:.1%}" for p in s]
         conv = "n/a" if r.setting.method == "allan" else f"{s[0].converged:.0%}"
-        lines.append(f"| {r.setting.label} | {1e3 * r.per_fit_s:.2f} | {r.first_call_s:.1f} | " + " | ".join(cells)
-                     + f" | {w[0]:.1%} ({w[2]}) | {conv} | {'★' if f else ''} |")
-    lines += ["", "Bias (mean relative error ± SE) per parameter:", "",
-              "| setting | " + " | ".join(heads) + " |", "|---|" + "---:|" * len(heads)]
+        lines.append(
+            f"| {r.setting.label} | {1e3 * r.per_fit_s:.2f} | {r.first_call_s:.1f} | "
+            + " | ".join(cells)
+            + f" | {w[0]:.1%} ({w[2]}) | {conv} | {'★' if f else ''} |"
+        )
+    lines += [
+        "",
+        "Bias (mean relative error ± SE) per parameter:",
+        "",
+        "| setting | " + " | ".join(heads) + " |",
+        "|---|" + "---:|" * len(heads),
+    ]
     for r, s in zip(rows, sums, strict=True):
         lines.append(f"| {r.setting.label} | " + " | ".join(f"{p.bias:+.1%} ± {p.bias_se:.1%}" for p in s) + " |")
-    lines += ["", "Pareto-optimal: " + "; ".join(r.setting.label for r, f in zip(rows, front, strict=True) if f) + ".",
-              "Membership of the front is itself subject to the Monte Carlo SEs above: rows whose worst RMSE differ "
-              "by less than about two SEs are not distinguished by this run.", ""]
+    lines += [
+        "",
+        "Pareto-optimal: " + "; ".join(r.setting.label for r, f in zip(rows, front, strict=True) if f) + ".",
+        "Membership of the front is itself subject to the Monte Carlo SEs above: rows whose worst RMSE differ "
+        "by less than about two SEs are not distinguished by this run.",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -302,9 +327,16 @@ def plot(rows: list[Row], studies: dict[int, Study], path: Path) -> None:
     colours = {L: palette[k % len(palette)] for k, L in enumerate(sorted(studies))}
     for r, (t, e), w in zip(rows, pts, worst, strict=True):
         allan = r.setting.method == "allan"
-        ax.errorbar([t], [e], yerr=[[min(w[1], 0.99 * e)], [w[1]]], fmt="X" if allan else "o",
-                    ms=10 if allan else 6, color="tab:red" if allan else colours[r.setting.log2n], capsize=2,
-                    mec="black" if allan else None)
+        ax.errorbar(
+            [t],
+            [e],
+            yerr=[[min(w[1], 0.99 * e)], [w[1]]],
+            fmt="X" if allan else "o",
+            ms=10 if allan else 6,
+            color="tab:red" if allan else colours[r.setting.log2n],
+            capsize=2,
+            mec="black" if allan else None,
+        )
         ax.annotate(r.setting.short, (t, e), fontsize=6, xytext=(4, 3), textcoords="offset points")
     fp = sorted(p for p, f in zip(pts, front, strict=True) if f)
     ax.step([p[0] for p in fp], [p[1] for p in fp], where="post", color="black", lw=1.2, alpha=0.6)

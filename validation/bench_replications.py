@@ -62,7 +62,8 @@ def main(argv=None) -> str:
         f"({dev.platform}); {os.cpu_count()} CPU cores, load average {load_before:.1f} before and "
         f"{os.getloadavg()[0]:.1f} after (other jobs share the machine when it exceeds the core count); "
         f"JAX {jax.__version__}; float64; batch {batch} replications"
-        + (f" sharded over {mesh.size} devices" if mesh is not None else "") + ".",
+        + (f" sharded over {mesh.size} devices" if mesh is not None else "")
+        + ".",
         "",
         "| what | time [s] | replications/s |",
         "|---|---:|---:|",

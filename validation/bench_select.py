@@ -55,8 +55,14 @@ def main(argv=None) -> str:
     wv_c, wv_w, wv = timed(lambda: wavelet_variance(x), args.repeat)
     rows.append(("wavelet variance", wv_c, wv_w, ""))
     f_c, f_w, res = timed(lambda: fit(wv, union, freq), args.repeat)
-    rows.append((f"fit of the union {union} (all {len(res.submodel_objective)} sub-models)", f_c, f_w,
-                 f"LM steps of the full model {int(res.num_steps)}, converged {bool(res.converged)}"))
+    rows.append(
+        (
+            f"fit of the union {union} (all {len(res.submodel_objective)} sub-models)",
+            f_c,
+            f_w,
+            f"LM steps of the full model {int(res.num_steps)}, converged {bool(res.converged)}",
+        )
+    )
     s_c, s_w, sel = timed(lambda: select(x, freq), args.repeat)
     rows.append((f"select, {len(cands)} candidates (WV included)", s_c, s_w, f"chosen {sel.best}"))
     dev = jax.devices()[0]

@@ -28,10 +28,15 @@ def main(argv=None) -> str:
     args = p.parse_args(argv)
     n = args.n
     params = dict(sigma2=1.0, q2=0.01, phi=0.999, gm_sigma2=1e-3, gamma2=1e-6, mu=1e-7)
-    model = NoiseModel((
-        WhiteNoise(params["sigma2"]), QuantizationNoise(params["q2"]),
-        GaussMarkov(params["phi"], params["gm_sigma2"]), RandomWalk(params["gamma2"]), Drift(params["mu"]),
-    ))
+    model = NoiseModel(
+        (
+            WhiteNoise(params["sigma2"]),
+            QuantizationNoise(params["q2"]),
+            GaussMarkov(params["phi"], params["gm_sigma2"]),
+            RandomWalk(params["gamma2"]),
+            Drift(params["mu"]),
+        )
+    )
     key = jax.random.key(0)
     sim = jax.jit(lambda m, k: m.simulate(k, n))
     normal = jax.jit(lambda k: jax.random.normal(k, (n,)))

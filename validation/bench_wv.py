@@ -31,8 +31,7 @@ def main(argv=None) -> str:
     lines = [
         "# Wavelet variance benchmark",
         "",
-        f"Machine: {machine()}. "
-        f"Warm times, best of {args.repeat}; J = floor(log2 N) - 1 levels everywhere.",
+        f"Machine: {machine()}. Warm times, best of {args.repeat}; J = floor(log2 N) - 1 levels everywhere.",
         "",
         "| N | implementation | time [s] | ratio to classic (ours) |",
         "|---:|---|---:|---:|",
@@ -45,12 +44,16 @@ def main(argv=None) -> str:
         rows = []
         t_cls = best_warm_time(lambda x=x: wavelet_variance(x).nu2, args.repeat)
         rows.append(("ours, classic float64", t_cls))
-        rows.append(("ours, classic float32 path",
-                     best_warm_time(lambda x=x: wavelet_variance(x, dtype=jnp.float32).nu2, args.repeat)))
-        rows.append(("ours, robust (biweight, eff 0.6)",
-                     best_warm_time(lambda x=x: wavelet_variance(x, robust=True).nu2, 1)))
-        rows.append(("ours, classic + full covariance",
-                     best_warm_time(lambda x=x: wavelet_variance(x, cov=True).cov, 1)))
+        rows.append(
+            (
+                "ours, classic float32 path",
+                best_warm_time(lambda x=x: wavelet_variance(x, dtype=jnp.float32).nu2, args.repeat),
+            )
+        )
+        rows.append(
+            ("ours, robust (biweight, eff 0.6)", best_warm_time(lambda x=x: wavelet_variance(x, robust=True).nu2, 1))
+        )
+        rows.append(("ours, classic + full covariance", best_warm_time(lambda x=x: wavelet_variance(x, cov=True).cov, 1)))
         if args.baselines:
             from baselines.numpy_impl import haar_wv_prefix_list, oadev_octaves
 
@@ -77,8 +80,10 @@ def main(argv=None) -> str:
                     acc_lines.append(f"| {j + 1} | {err_raw[j]:.2e} | {err_f32[j]:.2e} |")
                 acc_lines.append(f"| max over all {levels} | {max(err_raw):.2e} | {max(err_f32):.2e} |")
                 acc_lines.append("")
-                acc_lines.append("(reference: the float64 pyramid, exact to 1e-12 on the dyadic version of this "
-                                 "series in tests/estimator/test_wavelet_variance.py)")
+                acc_lines.append(
+                    "(reference: the float64 pyramid, exact to 1e-12 on the dyadic version of this "
+                    "series in tests/estimator/test_wavelet_variance.py)"
+                )
         for name, t in rows:
             lines.append(f"| {n:,} | {name} | {t:.4g} | {t / t_cls:.2f} |")
             print(lines[-1], flush=True)  # a run cut short by a time limit keeps its rows

@@ -31,13 +31,23 @@ Z = 3.0
 
 
 def golden_summary(res: StudyResult) -> dict:
-    out = {"study": res.study.name, "model": res.study.model, "seed": res.study.seed,
-           "replications": res.study.replications, "parameters": {}}
+    out = {
+        "study": res.study.name,
+        "model": res.study.model,
+        "seed": res.study.seed,
+        "replications": res.study.replications,
+        "parameters": {},
+    }
     for freq, sums in res.summaries().items():
         for s in sums:
             out["parameters"][f"{s.label}.{s.name}@{freq:g}"] = {
-                "rmse": s.rmse, "rmse_se": s.rmse_se, "bias": s.bias, "bias_se": s.bias_se,
-                "boundary": s.boundary, "converged": s.converged, "identifiable": s.identifiable,
+                "rmse": s.rmse,
+                "rmse_se": s.rmse_se,
+                "bias": s.bias,
+                "bias_se": s.bias_se,
+                "boundary": s.boundary,
+                "converged": s.converged,
+                "identifiable": s.identifiable,
             }
     return out
 
@@ -53,8 +63,9 @@ def compare(new: dict, golden: dict, z: float = Z) -> list[str]:
             continue
         limit = z * math.sqrt(n["rmse_se"] ** 2 + g["rmse_se"] ** 2)
         if n["rmse"] - g["rmse"] > limit:
-            problems.append(f"{key}: relative RMSE {n['rmse']:.4f} vs golden {g['rmse']:.4f} (worse by more than "
-                            f"{z:g} SE = {limit:.4f})")
+            problems.append(
+                f"{key}: relative RMSE {n['rmse']:.4f} vs golden {g['rmse']:.4f} (worse by more than {z:g} SE = {limit:.4f})"
+            )
         for share, worse in (("boundary", 1), ("converged", -1)):
             p = min(max(g[share], 1 / reps), 1 - 1 / reps)
             se = math.sqrt(p * (1 - p) / reps)

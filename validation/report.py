@@ -46,30 +46,77 @@ def replications_csv(res: StudyResult) -> str:
     rows = [header]
     for fr in res.freqs:
         for r in range(len(fr.converged)):
-            rows.append([fr.freq, fr.n, r, int(fr.converged[r]), fr.objective[r]]
-                        + [fr.estimates[p][r] for p in range(len(params))]
-                        + [int(fr.at_boundary[r][i]) for i, _ in comps])
+            rows.append(
+                [fr.freq, fr.n, r, int(fr.converged[r]), fr.objective[r]]
+                + [fr.estimates[p][r] for p in range(len(params))]
+                + [int(fr.at_boundary[r][i]) for i, _ in comps]
+            )
     return _csv(rows)
 
 
 def summary_csv(res: StudyResult) -> str:
-    rows = [["freq", "n", "parameter", "truth", "bias", "bias_se", "rel_rmse", "rel_rmse_se", "median_rel_error",
-             "boundary_share", "converged_share", "allowance", "passed", "identifiable", "reason", "coverage95",
-             "coverage95_se", "interval_share", "crlb_rel_sd", "efficiency", "crlb_identifiable"]]
+    rows = [
+        [
+            "freq",
+            "n",
+            "parameter",
+            "truth",
+            "bias",
+            "bias_se",
+            "rel_rmse",
+            "rel_rmse_se",
+            "median_rel_error",
+            "boundary_share",
+            "converged_share",
+            "allowance",
+            "passed",
+            "identifiable",
+            "reason",
+            "coverage95",
+            "coverage95_se",
+            "interval_share",
+            "crlb_rel_sd",
+            "efficiency",
+            "crlb_identifiable",
+        ]
+    ]
     for fr, sums in zip(res.freqs, res.summaries().values(), strict=True):
         for s in sums:
-            rows.append([fr.freq, fr.n, f"{s.label}.{s.name}", s.truth, s.bias, s.bias_se, s.rmse, s.rmse_se, s.median,
-                         s.boundary, s.converged, s.allowance, int(s.passed), int(s.identifiable),
-                         f'"{s.reason}"' if s.reason else "", s.coverage, s.coverage_se, s.interval_share,
-                         s.crlb_rel_sd, s.efficiency, int(s.crlb_identifiable)])
+            rows.append(
+                [
+                    fr.freq,
+                    fr.n,
+                    f"{s.label}.{s.name}",
+                    s.truth,
+                    s.bias,
+                    s.bias_se,
+                    s.rmse,
+                    s.rmse_se,
+                    s.median,
+                    s.boundary,
+                    s.converged,
+                    s.allowance,
+                    int(s.passed),
+                    int(s.identifiable),
+                    f'"{s.reason}"' if s.reason else "",
+                    s.coverage,
+                    s.coverage_se,
+                    s.interval_share,
+                    s.crlb_rel_sd,
+                    s.efficiency,
+                    int(s.crlb_identifiable),
+                ]
+            )
     return _csv(rows)
 
 
 def _recovered_line(res: StudyResult) -> str:
     ok, crlb_out, total = res.recovered()
-    return (f"Recovered: {ok} of {total} parameters x frequencies; {crlb_out} not identifiable at their length by "
-            f"the CRLB (no estimator could recover them), {total - ok - crlb_out} that the CRLB allows but GMWM did "
-            "not recover.")
+    return (
+        f"Recovered: {ok} of {total} parameters x frequencies; {crlb_out} not identifiable at their length by "
+        f"the CRLB (no estimator could recover them), {total - ok - crlb_out} that the CRLB allows but GMWM did "
+        "not recover."
+    )
 
 
 def summary_markdown(res: StudyResult, figures: bool = True) -> str:
@@ -96,8 +143,8 @@ def summary_markdown(res: StudyResult, figures: bool = True) -> str:
         "",
         "CRLB: the Cramér-Rao bound's relative SD (Whittle information of the differences, QN as Gaussian; "
         "`estimator.crlb`); efficiency `CRLB^2 / MSE` (1: as good as any unbiased estimator). A parameter whose CRLB "
-        "relative SD exceeds 50% cannot be recovered by anyone at that length (\"not identifiable (CRLB)\"); one that "
-        "the CRLB allows but the study does not recover is \"GMWM falls short of the CRLB\".",
+        'relative SD exceeds 50% cannot be recovered by anyone at that length ("not identifiable (CRLB)"); one that '
+        'the CRLB allows but the study does not recover is "GMWM falls short of the CRLB".',
         "",
         "Coverage: share of the 95% asymptotic (delta-method) intervals that hold the truth, among the replications "
         "that have one (a component at its boundary has none; that share is in summary.csv).",
@@ -119,15 +166,26 @@ def summary_markdown(res: StudyResult, figures: bool = True) -> str:
                 f"{s.rmse:.3f} ± {s.rmse_se:.3f} | {s.median:+.3f} | {s.boundary:.0%} | {s.converged:.0%} | "
                 f"{cover} | {s.crlb_rel_sd:.3f} | {s.efficiency:.2f} | {check} |"
             )
-    lines += ["", "Agreement across frequencies (identifiable ones): largest pairwise z beyond the allowances.", "",
-              "| parameter | agree | worst z |", "|---|---|---:|"]
+    lines += [
+        "",
+        "Agreement across frequencies (identifiable ones): largest pairwise z beyond the allowances.",
+        "",
+        "| parameter | agree | worst z |",
+        "|---|---|---:|",
+    ]
     for key, (ok, z) in res.agreement().items():
         lines.append(f"| {key} | {'yes' if ok else '**no**'} | {z:.2f} |")
     times = ", ".join(f"{fr.freq:g} Hz: {fr.fit_seconds / len(fr.converged) * 1e3:.1f} ms" for fr in res.freqs)
     lines += ["", f"Fit time per replication (vmapped batches, incl. compile of the first batch): {times}."]
     if figures:
-        lines += ["", "![relative error against frequency](error_vs_freq.png)", "", "![boxplots](boxplots.png)", "",
-                  "![one replication's WV and fit](wv_fit.png)"]
+        lines += [
+            "",
+            "![relative error against frequency](error_vs_freq.png)",
+            "",
+            "![boxplots](boxplots.png)",
+            "",
+            "![one replication's WV and fit](wv_fit.png)",
+        ]
     return "\n".join(lines) + "\n"
 
 

@@ -113,8 +113,20 @@ class Study:
 
 def study_from_dict(raw: dict, origin: str = "<dict>") -> Study:
     """Validate a study; errors name the bad entry."""
-    known = {"name", "description", "scene", "channel", "freqs", "duration", "samples", "replications", "seed",
-             "terms", "estimator", "intervals"}
+    known = {
+        "name",
+        "description",
+        "scene",
+        "channel",
+        "freqs",
+        "duration",
+        "samples",
+        "replications",
+        "seed",
+        "terms",
+        "estimator",
+        "intervals",
+    }
     unknown = sorted(set(raw) - known)
     if unknown:
         raise ValueError(f"{origin}: unknown key {unknown[0]!r}; expected some of {', '.join(sorted(known))}")
@@ -148,8 +160,10 @@ def study_from_dict(raw: dict, origin: str = "<dict>") -> Study:
         raise ValueError(f"{origin}: terms must name at least one noise process")
     for kind, params in terms:
         if any(v == 0 for v in params.values()):
-            raise ValueError(f"{origin}: terms: {kind} has a zero parameter {params}; a recovery study needs a "
-                             "non-zero truth (drop the term instead)")
+            raise ValueError(
+                f"{origin}: terms: {kind} has a zero parameter {params}; a recovery study needs a "
+                "non-zero truth (drop the term instead)"
+            )
     est = dict(raw.get("estimator", {}))
     bad = sorted(set(est) - ESTIMATOR_KEYS)
     if bad:
@@ -214,8 +228,9 @@ class FreqResult:
         return self.__dict__.copy()
 
 
-def run_frequency(study: Study, freq: float, *, progress: bool = False, mesh=None,
-                  batch_elements: int = BATCH_ELEMENTS) -> FreqResult:
+def run_frequency(
+    study: Study, freq: float, *, progress: bool = False, mesh=None, batch_elements: int = BATCH_ELEMENTS
+) -> FreqResult:
     """Simulate and fit all replications at one frequency (see the module docstring). With a
     ``mesh`` (:func:`validation.distributed.replication_mesh`) the replications of a batch are
     sharded over its devices, across processes too; the results are the same. A batch holds at
@@ -351,8 +366,11 @@ def summarize(study: Study, fr: FreqResult) -> list[ParamSummary]:
             reasons.append(f"only {conv:.0%} of fits converged")
         cov = cov_se = share = math.nan
         if fr.ci_low is not None:
-            pairs = [(lo, hi) for lo, hi in zip(fr.ci_low[p], fr.ci_high[p], strict=True)
-                     if math.isfinite(lo) and math.isfinite(hi)]
+            pairs = [
+                (lo, hi)
+                for lo, hi in zip(fr.ci_low[p], fr.ci_high[p], strict=True)
+                if math.isfinite(lo) and math.isfinite(hi)
+            ]
             share = len(pairs) / r
             if pairs:
                 # Among the replications that have an interval; the share that has one is reported beside.
@@ -360,10 +378,30 @@ def summarize(study: Study, fr: FreqResult) -> list[ParamSummary]:
                 cov = sum(lo <= truth <= hi for lo, hi in pairs) / m
                 pc = min(max(cov, 1 / m), 1 - 1 / m)  # a binomial SE that is not 0 at 0% or 100%
                 cov_se = math.sqrt(pc * (1 - pc) / m)
-        out.append(ParamSummary(label, name, truth, bias, sd / math.sqrt(r), rmse, rmse_se, median, bnd, conv,
-                                allowance, abs(bias) <= allowance, not reasons, "; ".join(reasons), cov, cov_se, share,
-                                bounds[p], bounds[p] ** 2 / mse if mse > 0 else math.nan,
-                                bounds[p] <= NOT_IDENTIFIABLE_REL_SD))
+        out.append(
+            ParamSummary(
+                label,
+                name,
+                truth,
+                bias,
+                sd / math.sqrt(r),
+                rmse,
+                rmse_se,
+                median,
+                bnd,
+                conv,
+                allowance,
+                abs(bias) <= allowance,
+                not reasons,
+                "; ".join(reasons),
+                cov,
+                cov_se,
+                share,
+                bounds[p],
+                bounds[p] ** 2 / mse if mse > 0 else math.nan,
+                bounds[p] <= NOT_IDENTIFIABLE_REL_SD,
+            )
+        )
     return out
 
 
@@ -410,8 +448,15 @@ class StudyResult:
         return all(checks) and all(ok for ok, _ in self.agreement().values())
 
 
-def run_study(study: Study, out_dir: str | Path | None = None, *, progress: bool = False, resume: bool = True,
-              mesh=None, batch_elements: int = BATCH_ELEMENTS) -> StudyResult:
+def run_study(
+    study: Study,
+    out_dir: str | Path | None = None,
+    *,
+    progress: bool = False,
+    resume: bool = True,
+    mesh=None,
+    batch_elements: int = BATCH_ELEMENTS,
+) -> StudyResult:
     """Run every frequency of ``study``; with ``out_dir``, checkpoint each finished frequency to
     ``out_dir/<name>/partial/`` and (``resume``) reuse the checkpoints of an earlier run of the
     same study."""

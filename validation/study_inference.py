@@ -93,15 +93,25 @@ def _rows(name, n, freq, layout, truth, ci, fits, seconds):
     for j, (i, pname) in enumerate(kf_names):
         rate = float(jnp.mean(inside[:, j]))
         log_est = jnp.log(ci.kf[:, j])
-        out.append({
-            "model": name, "n": n, "freq": freq, "param": f"{layout.kinds[i]}.{pname}", "coverage": rate,
-            "se": math.sqrt(0.95 * 0.05 / reps), "reps": reps,
-            "below": float(jnp.mean(ci.kf_high[:, j] < truth[j])), "above": float(jnp.mean(ci.kf_low[:, j] > truth[j])),
-            "sd_log": float(jnp.std(log_est)), "mean_se": float(jnp.nanmean(ci.kf_se[:, j])),
-            "bias_log": float(jnp.mean(log_est) - jnp.log(truth[j])),
-            "converged": float(jnp.mean(fits.converged)), "boundary": float(jnp.mean(jnp.any(fits.at_boundary, -1))),
-            "seconds": seconds,
-        })
+        out.append(
+            {
+                "model": name,
+                "n": n,
+                "freq": freq,
+                "param": f"{layout.kinds[i]}.{pname}",
+                "coverage": rate,
+                "se": math.sqrt(0.95 * 0.05 / reps),
+                "reps": reps,
+                "below": float(jnp.mean(ci.kf_high[:, j] < truth[j])),
+                "above": float(jnp.mean(ci.kf_low[:, j] > truth[j])),
+                "sd_log": float(jnp.std(log_est)),
+                "mean_se": float(jnp.nanmean(ci.kf_se[:, j])),
+                "bias_log": float(jnp.mean(log_est) - jnp.log(truth[j])),
+                "converged": float(jnp.mean(fits.converged)),
+                "boundary": float(jnp.mean(jnp.any(fits.at_boundary, -1))),
+                "seconds": seconds,
+            }
+        )
     return out
 
 
@@ -193,8 +203,10 @@ NESTED = ("WN+RW", "WN+GM+RW", "WN+GM+GM+RW")
 def _candidate_sets():
     from estimator.selection import parse_candidates
 
-    every = sorted({tuple(sorted(c, key=list(PROCESSES).index)) for c in _sub_multisets(SEL_UNION)},
-                   key=lambda k: (sum(PROCESSES[t].n_params for t in k), "+".join(k)))
+    every = sorted(
+        {tuple(sorted(c, key=list(PROCESSES).index)) for c in _sub_multisets(SEL_UNION)},
+        key=lambda k: (sum(PROCESSES[t].n_params for t in k), "+".join(k)),
+    )
     return {"nested": parse_candidates(list(NESTED)), "all sub-models of WN+2GM+RW": every}
 
 
@@ -264,10 +276,13 @@ def selection_report(reps: int, weighting: str, lengths) -> list[str]:
         eq = equivalent_masks(SEL_UNION, cands)
         counts = tuple(tuple(float(cand.count(k)) for k in PROCESSES) for cand in cands)
         static_sets.append((eq, counts, tuple(count_params(c) for c in cands)))
-    lines = _header("Model selection by the WIC (asymptotic optimism): Monte Carlo", reps,
-                    f"Weighting: {weighting}; f = {SEL_FREQ:g} Hz. True components: WN {SEL_WN}, GM_1 {SEL_GM1}, "
-                    f"GM_2 {SEL_GM2}, RW {SEL_RW} (KF parameters). Every replication fits the union WN+GM+GM+RW once "
-                    "(all its sub-models) and ranks each candidate set.")
+    lines = _header(
+        "Model selection by the WIC (asymptotic optimism): Monte Carlo",
+        reps,
+        f"Weighting: {weighting}; f = {SEL_FREQ:g} Hz. True components: WN {SEL_WN}, GM_1 {SEL_GM1}, "
+        f"GM_2 {SEL_GM2}, RW {SEL_RW} (KF parameters). Every replication fits the union WN+GM+GM+RW once "
+        "(all its sub-models) and ranks each candidate set.",
+    )
     case = 0
     for n in lengths:
         for name, kf in SELECTION_TRUTHS:
@@ -279,10 +294,11 @@ def selection_report(reps: int, weighting: str, lengths) -> list[str]:
             for i, start in enumerate(range(0, reps, SEL_BLOCK)):
                 key = jax.random.fold_in(jax.random.key(7000 + case), i)
                 size = min(SEL_BLOCK, reps - start)
-                blocks.append(jax.block_until_ready(
-                    _selection_batch(key, u, union, n, size, weighting, tuple(static_sets))))
-            out = [tuple(jnp.concatenate(parts) for parts in zip(*per_set, strict=True))
-                   for per_set in zip(*blocks, strict=True)]
+                blocks.append(jax.block_until_ready(_selection_batch(key, u, union, n, size, weighting, tuple(static_sets))))
+            out = [
+                tuple(jnp.concatenate(parts) for parts in zip(*per_set, strict=True))
+                for per_set in zip(*blocks, strict=True)
+            ]
             dt = time.perf_counter() - t
             for (set_name, cands), (chosen, obj, _wic) in zip(sets.items(), out, strict=True):
                 names = ["+".join(c) for c in cands]
@@ -296,14 +312,21 @@ def selection_report(reps: int, weighting: str, lengths) -> list[str]:
         rows = [r for r in _SEL_ROWS if r[2] == set_name]
         names = rows[0][3]
         shown = [nm for nm in names if any(r[4][nm] for r in rows)] or names
-        lines += ["", f"## Candidates: {set_name} ({len(names)} models)", "",
-                  "| N | true model | " + " | ".join(shown) + " | other | true chosen | rule violations | time [s] |",
-                  "|---:|---|" + "---:|" * (len(shown) + 4)]
+        lines += [
+            "",
+            f"## Candidates: {set_name} ({len(names)} models)",
+            "",
+            "| N | true model | " + " | ".join(shown) + " | other | true chosen | rule violations | time [s] |",
+            "|---:|---|" + "---:|" * (len(shown) + 4),
+        ]
         for n, name, _, _, counts, bad, dt in rows:
             other = reps - sum(counts[nm] for nm in shown)
             right = counts.get(name, 0) / reps
-            lines.append(f"| 2^{int(math.log2(n))} | {name} | " + " | ".join(str(counts[nm]) for nm in shown)
-                         + f" | {other} | {right:.0%} | {bad} | {dt:.0f} |")
+            lines.append(
+                f"| 2^{int(math.log2(n))} | {name} | "
+                + " | ".join(str(counts[nm]) for nm in shown)
+                + f" | {other} | {right:.0%} | {bad} | {dt:.0f} |"
+            )
     return lines
 
 
@@ -329,15 +352,21 @@ def main(argv=None) -> str:
     if args.study == "coverage":
         reps = args.reps or 500
         rows = coverage_rows(reps, args.weighting, only=args.only)
-        lines = _header("Coverage of the asymptotic 95% intervals (delta method, GMWM sandwich)", reps,
-                        f"Weighting: {args.weighting}. Rows marked ** are outside 93-97%.")
+        lines = _header(
+            "Coverage of the asymptotic 95% intervals (delta method, GMWM sandwich)",
+            reps,
+            f"Weighting: {args.weighting}. Rows marked ** are outside 93-97%.",
+        )
         lines += _table(rows, "time")
     elif args.study == "bootstrap-coverage":
         reps = args.reps or 200
         cases = [c for c in BOOT_CASES if not args.only or c[0] in args.only.split(",")]
         rows = bootstrap_coverage_rows(reps, args.b, ("normal", "percentile", "basic"), args.weighting, cases)
-        lines = _header(f"Coverage of the parametric-bootstrap 95% intervals (B = {args.b})", reps,
-                        f"Weighting: {args.weighting}. Rows marked ** are outside 93-97%.")
+        lines = _header(
+            f"Coverage of the parametric-bootstrap 95% intervals (B = {args.b})",
+            reps,
+            f"Weighting: {args.weighting}. Rows marked ** are outside 93-97%.",
+        )
         lines += _table(rows, "time")
     else:
         reps = args.reps or 200

@@ -22,6 +22,7 @@ _EXTRA = {"mjx": "mjx", "warp": "warp"}
 INIT_SALT = 0x1A17
 """Initial-state draws of world ``b`` come from ``fold_in(keys[b], INIT_SALT)``, apart from its inputs."""
 
+
 def available(name: str) -> bool:
     """Whether backend ``name`` can be imported here (its optional extra is installed)."""
     if name not in BACKENDS:

@@ -28,7 +28,8 @@ class RandomWalk(NoiseProcess):
     summary: ClassVar[str] = "integrated white noise with long-term growth."
     param_units: ClassVar[dict[str, str]] = {"gamma2": "◇^2"}
     kf_units: ClassVar[dict[str, str]] = {"sqrt_q": "◇/√s"}
-    help_card: ClassVar[str] = r"""
+    help_card: ClassVar[str] = (
+        r"""
 <h5>1) Continuous-time model</h5>
 <p>A continuous-time random walk is defined as the integral of white noise:</p>
 $$\frac{dx(t)}{dt} = w(t)$$
@@ -36,7 +37,9 @@ $$\mathbb{E}[w(t)] = 0, \qquad \mathbb{E}[w(t)w(s)] = q\,\delta(t-s)$$
 <p>Equivalently,</p>
 $$x(t) = \int_0^t w(\tau)\,d\tau.$$
 <h5>2) Sampling at frequency \(f\)</h5>
-""" + SAMPLING_CARD + r"""
+"""
+        + SAMPLING_CARD
+        + r"""
 <p>The increment between two samples is</p>
 $$x(t_{k+1}) - x(t_k) = \int_{t_k}^{t_{k+1}} w(t)\,dt.$$
 <p>Using the covariance definition of white noise, the variance of this increment is</p>
@@ -53,6 +56,7 @@ $$\gamma^2 = q\Delta t = \frac{q}{f}.$$
 $$[\gamma^2] = \diamond^2, \qquad [q] = \frac{\diamond^2}{\mathrm{s}}, \qquad
 [\sqrt{q}] = \frac{\diamond}{\sqrt{\mathrm{s}}} = \frac{\diamond}{\mathrm{s}\sqrt{\mathrm{Hz}}}.$$
 """
+    )
 
     def __check_init__(self):
         check_positive(self.kind, "gamma2", self.gamma2)

@@ -28,7 +28,8 @@ class WhiteNoise(NoiseProcess):
     summary: ClassVar[str] = "independent sample-to-sample random noise."
     param_units: ClassVar[dict[str, str]] = {"sigma2": "◇^2"}
     kf_units: ClassVar[dict[str, str]] = {"sqrt_q": "◇/√Hz"}
-    help_card: ClassVar[str] = r"""
+    help_card: ClassVar[str] = (
+        r"""
 <h5>1) Continuous-time model</h5>
 $$x(t) = w(t)$$
 $$\mathbb{E}[w(t)] = 0, \qquad \mathbb{E}[w(t)w(s)] = q\,\delta(t-s)$$
@@ -36,7 +37,9 @@ $$\mathbb{E}[w(t)] = 0, \qquad \mathbb{E}[w(t)w(s)] = q\,\delta(t-s)$$
 <ul><li>\(q\): continuous-time noise intensity (power spectral density).</li>
 <li>\(\delta(\cdot)\): Dirac delta function.</li><li>\(t,s\): time instants.</li></ul>
 <h5>2) Sampling at frequency \(f\)</h5>
-""" + SAMPLING_CARD + r"""
+"""
+        + SAMPLING_CARD
+        + r"""
 <p>We define the discrete-time sample over the interval \([t_k, t_k+\Delta t]\) as:</p>
 $$x_k := x_{t_k} = \frac{1}{\Delta t}\int_{t_k}^{t_k+\Delta t} w(t)\,dt.$$
 <p>Using the covariance definition of white noise, the variance of the sampled process is</p>
@@ -56,6 +59,7 @@ $$[q] = \frac{\diamond^2}{\mathrm{Hz}}$$
 <p>and therefore</p>
 $$\left[\sqrt{q}\right] = \frac{\diamond}{\sqrt{\mathrm{Hz}}}.$$
 """
+    )
 
     def __check_init__(self):
         check_positive(self.kind, "sigma2", self.sigma2)

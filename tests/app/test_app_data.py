@@ -70,15 +70,41 @@ def test_model_string():
 
 
 FIT = {
-    "model": "WN+GM+RW", "freq": 200.0, "n": 1000, "levels": 8, "robust": False, "weighting": "diag",
-    "objective": 1.25, "dof": 3, "p_value": 0.5, "converged": True, "num_steps": 4, "file": "f.csv", "column": "gyro_z",
+    "model": "WN+GM+RW",
+    "freq": 200.0,
+    "n": 1000,
+    "levels": 8,
+    "robust": False,
+    "weighting": "diag",
+    "objective": 1.25,
+    "dof": 3,
+    "p_value": 0.5,
+    "converged": True,
+    "num_steps": 4,
+    "file": "f.csv",
+    "column": "gyro_z",
     "components": [
-        {"kind": "WN", "estimated": {"sigma2": 2e-4}, "kf": {"sqrt_q": 0.001}, "units": {"sqrt_q": "◇/√Hz"},
-         "at_boundary": False},
-        {"kind": "GM", "estimated": {"phi": 0.99, "sigma2": 1e-9}, "kf": {"sqrt_q": 3e-5, "tau": 50.0},
-         "units": {"sqrt_q": "◇/√s", "tau": "s"}, "at_boundary": True},
-        {"kind": "RW", "estimated": {"gamma2": 1e-12}, "kf": {"sqrt_q": 1.4142135623730951e-05},
-         "units": {"sqrt_q": "◇/√s"}, "at_boundary": False},
+        {
+            "kind": "WN",
+            "estimated": {"sigma2": 2e-4},
+            "kf": {"sqrt_q": 0.001},
+            "units": {"sqrt_q": "◇/√Hz"},
+            "at_boundary": False,
+        },
+        {
+            "kind": "GM",
+            "estimated": {"phi": 0.99, "sigma2": 1e-9},
+            "kf": {"sqrt_q": 3e-5, "tau": 50.0},
+            "units": {"sqrt_q": "◇/√s", "tau": "s"},
+            "at_boundary": True,
+        },
+        {
+            "kind": "RW",
+            "estimated": {"gamma2": 1e-12},
+            "kf": {"sqrt_q": 1.4142135623730951e-05},
+            "units": {"sqrt_q": "◇/√s"},
+            "at_boundary": False,
+        },
     ],
 }
 
@@ -86,8 +112,12 @@ FIT = {
 def test_tables_and_downloads():
     eh, er, kh, kr = results.tables(FIT, "rad/s")
     assert kh == ["term", "parameter", "value", "unit"]
-    assert kr == [["WN", "sqrt_q", "1.000000e-03", "rad/s/√Hz"], ["GM", "sqrt_q", "3.000000e-05", "rad/s/√s"],
-                  ["GM", "tau", "5.000000e+01", "s"], ["RW", "sqrt_q", "1.414214e-05", "rad/s/√s"]]
+    assert kr == [
+        ["WN", "sqrt_q", "1.000000e-03", "rad/s/√Hz"],
+        ["GM", "sqrt_q", "3.000000e-05", "rad/s/√s"],
+        ["GM", "tau", "5.000000e+01", "s"],
+        ["RW", "sqrt_q", "1.414214e-05", "rad/s/√s"],
+    ]
     assert er[1][-1].startswith("at boundary") and er[2][-1] == ""
     rows = list(csv.DictReader(io.StringIO(results.kf_csv(FIT, "rad/s"))))
     assert float(rows[3]["value"]) == FIT["components"][2]["kf"]["sqrt_q"]  # full precision, not the 7 digits shown
@@ -112,8 +142,13 @@ UPLOADS = [  # (file text or bytes, separator, header, column, message): the bad
     ("gyro\n0.1\nabc\n0.2\n0.3\n", "comma", True, "gyro", "row 3, column 'gyro': 'abc' is not a number"),
     ("gyro\n0.1\n0.2\n0.3\n", "comma", True, "gyro", "column 'gyro' has 3 value(s); at least 4"),
     ("gyro\n" + "2.5\n" * 20, "comma", True, "gyro", "column 'gyro' is constant (every value is 2.5)"),
-    ("t;gyro\n0;0.1257\n1;0.3\n2;0.1\n3;0.2\n", "comma", True, "t;gyro",
-     "'0;0.1257' is not a number (the file looks semicolon-separated: choose the separator semicolon)"),
+    (
+        "t;gyro\n0;0.1257\n1;0.3\n2;0.1\n3;0.2\n",
+        "comma",
+        True,
+        "t;gyro",
+        "'0;0.1257' is not a number (the file looks semicolon-separated: choose the separator semicolon)",
+    ),
     (b"\x89PNG\r\n\x1a\n\xff\x00", "comma", True, "0", "not a text file"),
 ]
 

@@ -51,11 +51,15 @@ def server(tmp_path_factory):
     """The app on a free port, its library folder in a temporary directory."""
     data_dir = tmp_path_factory.mktemp("app_data")
     port = _free_port()
-    env = os.environ | {"GMWM_APP_DATA": str(data_dir), "GMWM_APP_LENGTH_S": str(LENGTH_S),
-                        "GMWM_APP_TEST_FIT_DELAY_S": str(FIT_DELAY_S)}
+    env = os.environ | {
+        "GMWM_APP_DATA": str(data_dir),
+        "GMWM_APP_LENGTH_S": str(LENGTH_S),
+        "GMWM_APP_TEST_FIT_DELAY_S": str(FIT_DELAY_S),
+    }
     log = open(data_dir / "server.log", "w+")  # noqa: SIM115 - closed below
-    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port)], cwd=ROOT, env=env,
-                            stdout=log, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app", "--port", str(port)], cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT
+    )
     url = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + 90
     while True:
@@ -151,11 +155,14 @@ def test_upload_text_cell_reports_its_row(page, tmp_path):
     page.wait_for_selector("#data-error", state="detached")
 
 
-@pytest.mark.parametrize("name, text, sep, message", [
-    ("const.csv", "gyro,accel\n" + "0.5,9.8\n0.5,9.7\n0.5,9.9\n0.5,9.8\n", "comma", "is constant (every value is 0.5)"),
-    ("three.csv", "gyro\n0.1\n0.2\n0.3\n", "comma", "has 3 value(s); at least 4"),
-    ("semi.csv", "t;gyro\n0;0.1257\n1;0.3\n2;0.1\n3;0.2\n", "comma", "choose the separator semicolon"),
-])
+@pytest.mark.parametrize(
+    "name, text, sep, message",
+    [
+        ("const.csv", "gyro,accel\n" + "0.5,9.8\n0.5,9.7\n0.5,9.9\n0.5,9.8\n", "comma", "is constant (every value is 0.5)"),
+        ("three.csv", "gyro\n0.1\n0.2\n0.3\n", "comma", "has 3 value(s); at least 4"),
+        ("semi.csv", "t;gyro\n0;0.1257\n1;0.3\n2;0.1\n3;0.2\n", "comma", "choose the separator semicolon"),
+    ],
+)
 def test_upload_bad_input_is_a_message(page, tmp_path, name, text, sep, message):
     """The checks of gmwm fit behind the upload (issue 20): the message names the upload, no traceback."""
     _choose_upload(page, tmp_path, name, text, sep, True)
@@ -167,8 +174,9 @@ def test_upload_bad_input_is_a_message(page, tmp_path, name, text, sep, message)
 def test_dataset_folder_fills_frequency_and_channels(page, tmp_path):
     folder = tmp_path / "rec"
     folder.mkdir()
-    (folder / "imu.csv").write_text("t,gyro_x,accel_x\n" + "".join(f"{i / 50},{i % 7 - 3},{9.8 + i % 3}\n"
-                                                                      for i in range(64)))
+    (folder / "imu.csv").write_text(
+        "t,gyro_x,accel_x\n" + "".join(f"{i / 50},{i % 7 - 3},{9.8 + i % 3}\n" for i in range(64))
+    )
     (folder / "truth.json").write_text(json.dumps({"freq": 50.0, "files": ["imu.csv"]}))
     page.locator("input[name=source][value=folder]").check()
     page.fill("#folder_path", str(folder))
@@ -190,8 +198,9 @@ def _kalibr(text: str) -> dict:
 
 def test_library_fit_equals_cli(page, server, tmp_path):
     page.select_option("#lib_name", GRADE)
-    page.wait_for_function("Array.from(document.querySelectorAll('#column option')).some(o => o.value === 'gyro_x')",
-                           timeout=120_000)
+    page.wait_for_function(
+        "Array.from(document.querySelectorAll('#column option')).some(o => o.value === 'gyro_x')", timeout=120_000
+    )
     csv_path = server["data"] / f"{GRADE}-{LENGTH_S}s-seed0" / "imu.csv"
     assert csv_path.exists()
     page.select_option("#column", "gyro_x")
@@ -207,7 +216,8 @@ def test_library_fit_equals_cli(page, server, tmp_path):
     assert page.locator("#fit-progress").count() == 1
     page.wait_for_function(  # its elapsed time moves on
         "(() => { const m = (document.querySelector('#fit-progress') || {}).innerText?.match(/\\((\\d+) s\\)/);"
-        " return m && +m[1] >= 1; })()")
+        " return m && +m[1] >= 1; })()"
+    )
     page.wait_for_selector("#kf-table", timeout=FIT_TIMEOUT_MS)
     assert page.locator("#fit-error").count() == 0
     eh, est = _table(page, "#est-table")
@@ -221,8 +231,25 @@ def test_library_fit_equals_cli(page, server, tmp_path):
 
     # The command line fits the same file, after the app so that it finds the app's compilations in the
     # persistent cache (two cold compiles side by side cost more on 2 cores than one cold and one warm).
-    cli = subprocess.Popen([sys.executable, "-m", "faces.cli", "fit", str(csv_path), "--column", "gyro_x", "--freq",
-                            "100", "--model", "WN+GM+RW", "--json"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    cli = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "faces.cli",
+            "fit",
+            str(csv_path),
+            "--column",
+            "gyro_x",
+            "--freq",
+            "100",
+            "--model",
+            "WN+GM+RW",
+            "--json",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     out, _ = cli.communicate(timeout=300)
     assert cli.returncode == 0
     ref = json.loads(out)
@@ -242,8 +269,9 @@ def test_library_fit_equals_cli(page, server, tmp_path):
         page.click("#dl_csv")
     rows = list(csv.DictReader(io.StringIO(Path(dl.value.path()).read_text())))
     assert [(r["term"], r["parameter"]) for r in rows] == [tuple(w[:2]) for w in want]
-    assert [float(r["value"]) for r in rows] == pytest.approx([v for c in ref["components"] for v in c["kf"].values()],
-                                                             rel=1e-12)
+    assert [float(r["value"]) for r in rows] == pytest.approx(
+        [v for c in ref["components"] for v in c["kf"].values()], rel=1e-12
+    )
     with page.expect_download() as dl:
         page.click("#dl_yaml")
     k = _kalibr(Path(dl.value.path()).read_text())

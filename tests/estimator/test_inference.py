@@ -50,8 +50,9 @@ def test_links_match_the_process_conversions():
 def test_sandwich_is_the_gmm_formula_and_reduces_for_the_efficient_weighting():
     """A^+ (W V W^T) A^+T equals (G'OG)^-1 G'O V O G (G'OG)^-1 (explicit inverses), and with
     O = V^-1 it equals (G' V^-1 G)^-1; to 1e-9 relative (conditioning of the explicit inverses)."""
-    model = NoiseModel.from_continuous("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 0.15, "tau": 0.05},
-                                                    {"sqrt_q": 0.025}], 100.0)
+    model = NoiseModel.from_continuous(
+        "WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 0.15, "tau": 0.05}, {"sqrt_q": 0.025}], 100.0
+    )
     layout = layout_of(model.kinds)
     tau = 2.0 ** jnp.arange(1, 14)
 
@@ -82,8 +83,9 @@ def test_quantization_noise_covariance_has_its_fourth_cumulant():
     qn = QuantizationNoise(1e-2)
     layout = layout_of(("QN",))
     u = qn.to_unconstrained()
-    nu = jax.jit(lambda k: simulate_wv(NoiseModel((qn,)), jax.random.split(k, reps), n, levels, False,
-                                       jnp.float64(jnp.inf)))(jax.random.key(5))
+    nu = jax.jit(
+        lambda k: simulate_wv(NoiseModel((qn,)), jax.random.split(k, reps), n, levels, False, jnp.float64(jnp.inf))
+    )(jax.random.key(5))
     emp = jnp.var(nu, axis=0, ddof=1)
     tau = 2.0 ** jnp.arange(1, levels + 1)
     v = jnp.diagonal(model_covariance(layout, u, jnp.ones(1), qn.theoretical_wv(tau), n, 1.0))
@@ -159,9 +161,14 @@ def test_bootstrap_agrees_with_the_delta_method_and_is_reproducible(wn_rw_batch)
     assert bool(jnp.all(pct.kf_low < pct.kf)) and bool(jnp.all(pct.kf < pct.kf_high))
 
 
-@pytest.mark.parametrize("kwargs, match", [({"b": 1}, "B must be an integer >= 2"),
-                                           ({"method": "bca"}, "bootstrap method must be one of"),
-                                           ({"level": 95}, "confidence level must be a float")])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"b": 1}, "B must be an integer >= 2"),
+        ({"method": "bca"}, "bootstrap method must be one of"),
+        ({"level": 95}, "confidence level must be a float"),
+    ],
+)
 def test_bootstrap_bad_arguments_are_named(wn_rw_batch, kwargs, match):
     res = jax.tree.map(lambda a: a[0], wn_rw_batch[2])
     with pytest.raises(ValueError, match=match):

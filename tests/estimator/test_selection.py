@@ -31,8 +31,9 @@ def test_default_candidates_and_their_union():
 def test_optimism_is_2p_for_the_efficient_weighting_at_an_exact_fit():
     """With Omega = V^-1 and a zero residual (nu_hat = nu(theta)), d theta/d nu = (G'V^-1 G)^-1 G'V^-1
     and 2 tr(Omega G (d theta/d nu) V) = 2 tr(projector of rank p) = 2p exactly; to 1e-8."""
-    model = NoiseModel.from_continuous("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 0.15, "tau": 0.05},
-                                                    {"sqrt_q": 0.025}], 100.0)
+    model = NoiseModel.from_continuous(
+        "WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 0.15, "tau": 0.05}, {"sqrt_q": 0.025}], 100.0
+    )
     layout = layout_of(model.kinds)
     u = jnp.concatenate([c.to_unconstrained() for c in model.components])
     tau = 2.0 ** jnp.arange(1, 14)
@@ -68,8 +69,9 @@ def test_selection_rules_and_determinism(wn_rw_series):
     assert sel.best == again.best == "WN+RW"
     assert {c: sel.wic[i] for i, c in enumerate(sel.candidates)} == {c: again.wic[i] for i, c in enumerate(again.candidates)}
     for i, c in enumerate(sel.candidates):  # the penalty is the optimism unless the candidate is dominated
-        dominated = any(sel.n_params[j] < sel.n_params[i] and sel.objective[j] < sel.objective[i]
-                        for j in range(len(sel.candidates)))
+        dominated = any(
+            sel.n_params[j] < sel.n_params[i] and sel.objective[j] < sel.objective[i] for j in range(len(sel.candidates))
+        )
         assert sel.penalty[i] >= sel.optimism[i] - 1e-9 * (1 + abs(sel.wic[i]))
         if not dominated:
             assert sel.penalty[i] == pytest.approx(sel.optimism[i], rel=1e-9, abs=1e-9), c

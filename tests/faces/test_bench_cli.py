@@ -12,16 +12,37 @@ def test_pareto_front_rule():
 
 def test_grid_varies_one_setting_at_a_time():
     g = grid([14, 16], 16, ["robust", "f32"], allan=True, extras=False)
-    assert g == [Setting(14), Setting(16), Setting(16, robust=True), Setting(16, dtype="f32"),
-                 Setting(14, method="allan"), Setting(16, method="allan")]
+    assert g == [
+        Setting(14),
+        Setting(16),
+        Setting(16, robust=True),
+        Setting(16, dtype="f32"),
+        Setting(14, method="allan"),
+        Setting(16, method="allan"),
+    ]
     assert Setting(16, levels_drop=3).levels == 12
 
 
 def test_tiny_bench_writes_table_and_figure(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("GMWM_CACHE_DIR", str(tmp_path / "cache"))
     md, png = tmp_path / "pareto.md", tmp_path / "pareto.png"
-    code = main(["bench", "--lengths", "7", "--reps", "3", "--batch", "3", "--variants", "none", "--out-md", str(md),
-                 "--out-png", str(png)])
+    code = main(
+        [
+            "bench",
+            "--lengths",
+            "7",
+            "--reps",
+            "3",
+            "--batch",
+            "3",
+            "--variants",
+            "none",
+            "--out-md",
+            str(md),
+            "--out-png",
+            str(png),
+        ]
+    )
     assert code == 0
     text = md.read_text()
     assert "| GMWM N=2^7 J=6 classic diag starts=4 f64 |" in text

@@ -56,8 +56,23 @@ def test_fit_json_out_and_plot(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("GMWM_CACHE_DIR", str(tmp_path / "cache"))
     f = _series_file(tmp_path)
     out_file, png = tmp_path / "fit.json", tmp_path / "fit.png"
-    code = main(["fit", str(f), "--column", "gyro", "--freq", "100", "--model", "RW+WN", "--json",
-                 "--out", str(out_file), "--plot", str(png)])
+    code = main(
+        [
+            "fit",
+            str(f),
+            "--column",
+            "gyro",
+            "--freq",
+            "100",
+            "--model",
+            "RW+WN",
+            "--json",
+            "--out",
+            str(out_file),
+            "--plot",
+            str(png),
+        ]
+    )
     assert code == 0
     out = json.loads(capsys.readouterr().out)  # exactly one JSON object on stdout
     assert out == json.loads(out_file.read_text())

@@ -90,8 +90,9 @@ def test_fit_json_is_unchanged_in_process_and_in_a_fresh_process(recording, tmp_
     assert capsys.readouterr().out == expected
     assert len(list((cache / "programs").glob("*.pkl"))) == 1
     env = dict(os.environ, PYTHONPATH=str(ROOT), GMWM_CACHE_DIR=str(cache))
-    proc = subprocess.run([sys.executable, "-m", "faces.cli", *argv], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "faces.cli", *argv], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == expected
     assert json.loads(proc.stdout)["n"] == N

@@ -23,8 +23,21 @@ def series_file(tmp_path_factory):
 
 def test_select_json_and_out(series_file, tmp_path, capsys):
     out_file = tmp_path / "sel.json"
-    code = main(["select", str(series_file), "--column", "gyro", "--freq", "100", "--candidates", CANDIDATES,
-                 "--json", "--out", str(out_file)])
+    code = main(
+        [
+            "select",
+            str(series_file),
+            "--column",
+            "gyro",
+            "--freq",
+            "100",
+            "--candidates",
+            CANDIDATES,
+            "--json",
+            "--out",
+            str(out_file),
+        ]
+    )
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out == json.loads(out_file.read_text())
@@ -39,20 +52,24 @@ def test_select_json_and_out(series_file, tmp_path, capsys):
 
 
 def test_select_human_report(series_file, capsys):
-    assert main(["select", str(series_file), "--freq", "100", "--candidates", CANDIDATES, "--top", "2",
-                 "--unit", "rad/s"]) == 0
+    assert (
+        main(["select", str(series_file), "--freq", "100", "--candidates", CANDIDATES, "--top", "2", "--unit", "rad/s"]) == 0
+    )
     text = capsys.readouterr().out
     assert "WIC" in text and "p-value" in text and "95% CI (asymptotic)" in text
     assert text.count("#1 WN+RW") == 1 and "#2 " in text and "#3 " not in text
     assert text.strip().endswith("chosen model: WN+RW") and "rad/s/√Hz" in text
 
 
-@pytest.mark.parametrize("extra, message", [
-    (["--candidates", "WN+FOO"], "unknown model term 'FOO'"),
-    (["--B", "10"], "--B 10 needs --criterion bootstrap"),
-    (["--max-gm", "9"], "--max-gm must be in 0..6, got 9"),
-    (["--criterion", "bootstrap", "--B", "1"], "--B must be an integer >= 2"),
-])
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--candidates", "WN+FOO"], "unknown model term 'FOO'"),
+        (["--B", "10"], "--B 10 needs --criterion bootstrap"),
+        (["--max-gm", "9"], "--max-gm must be in 0..6, got 9"),
+        (["--criterion", "bootstrap", "--B", "1"], "--B must be an integer >= 2"),
+    ],
+)
 def test_select_errors_name_the_bad_value(series_file, capsys, extra, message):
     assert main(["select", str(series_file), "--freq", "100"] + extra) == 2
     assert message in capsys.readouterr().err

@@ -17,8 +17,26 @@ def test_scenes_lists_every_scene(capsys):
 
 def test_simulate_writes_a_dataset_that_fit_reads(tmp_path, capsys):
     out = tmp_path / "ds"
-    assert main(["simulate", "--scene", "turntable", "--freq", "100", "--duration", "40", "--seed", "3",
-                 "--out", str(out), "--format", "csv,npz"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--scene",
+                "turntable",
+                "--freq",
+                "100",
+                "--duration",
+                "40",
+                "--seed",
+                "3",
+                "--out",
+                str(out),
+                "--format",
+                "csv,npz",
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "turntable (prescribed, broadcast path) with IMU 'industrial-mems': 4000 samples at 100 Hz" in text
     truth = json.loads((out / "truth.json").read_text())

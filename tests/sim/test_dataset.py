@@ -10,11 +10,15 @@ from sim.dataset import generate
 from sim.imu_models import NoiseModel
 from sim.imu_spec import spec_from_dict
 
-SPEC = spec_from_dict({
-    "name": "t", "freq": 100.0, "duration": 20.0,
-    "gyro": {"terms": [{"kind": "WN", "sqrt_q": 4e-5}, {"kind": "GM", "sqrt_q": 1e-6, "tau": 10.0}]},
-    "accel": {"terms": [{"kind": "WN", "sqrt_q": 6e-4}]},
-})
+SPEC = spec_from_dict(
+    {
+        "name": "t",
+        "freq": 100.0,
+        "duration": 20.0,
+        "gyro": {"terms": [{"kind": "WN", "sqrt_q": 4e-5}, {"kind": "GM", "sqrt_q": 1e-6, "tau": 10.0}]},
+        "accel": {"terms": [{"kind": "WN", "sqrt_q": 6e-4}]},
+    }
+)
 
 
 def _files(folder):

@@ -10,8 +10,10 @@ SPEC = {
     "name": "t",
     "freq": 200.0,
     "duration": 60.0,
-    "gyro": {"unit": "rad/s", "terms": [{"kind": "WN", "sqrt_q": 4e-5, "source": "x"},
-                                        {"kind": "GM", "sqrt_q": 1e-6, "tau": 100.0}]},
+    "gyro": {
+        "unit": "rad/s",
+        "terms": [{"kind": "WN", "sqrt_q": 4e-5, "source": "x"}, {"kind": "GM", "sqrt_q": 1e-6, "tau": 100.0}],
+    },
     "accel": {"unit": "m/s^2", "terms": [{"kind": "WN", "sqrt_q": 6e-4}, {"kind": "QN", "Q": 0.0}]},
     "gyro_z": {"terms": [{"kind": "RW", "sqrt_q": 2e-7}]},
 }

@@ -9,8 +9,9 @@ from sim.imu_spec import spec_from_dict
 from sim.noise import channel_models, draw_noise, draw_noise_many
 
 SPEC = {
-    "gyro": {"terms": [{"kind": "WN", "sqrt_q": 4e-5}, {"kind": "GM", "sqrt_q": 2e-5, "tau": 2.0},
-                       {"kind": "RW", "sqrt_q": 2e-7}]},
+    "gyro": {
+        "terms": [{"kind": "WN", "sqrt_q": 4e-5}, {"kind": "GM", "sqrt_q": 2e-5, "tau": 2.0}, {"kind": "RW", "sqrt_q": 2e-7}]
+    },
     "accel": {"terms": [{"kind": "WN", "sqrt_q": 6e-4}, {"kind": "QN", "Q": 3e-4}, {"kind": "DR", "omega": 1e-6}]},
 }
 
@@ -48,8 +49,17 @@ def test_channels_and_imus_draw_from_independent_keys():
 def test_zero_terms_are_not_drawn():
     """A term of zero amplitude adds nothing and costs nothing: the noise equals that of the
     spec without it, bit for bit; a channel with no terms is exactly zero."""
-    with_zero = spec_from_dict({"gyro": {"terms": [{"kind": "WN", "sqrt_q": 4e-5}, {"kind": "RW", "sqrt_q": 0.0},
-                                                   {"kind": "GM", "sqrt_q": 0.0, "tau": 5.0}]}})
+    with_zero = spec_from_dict(
+        {
+            "gyro": {
+                "terms": [
+                    {"kind": "WN", "sqrt_q": 4e-5},
+                    {"kind": "RW", "sqrt_q": 0.0},
+                    {"kind": "GM", "sqrt_q": 0.0, "tau": 5.0},
+                ]
+            }
+        }
+    )
     without = spec_from_dict({"gyro": {"terms": [{"kind": "WN", "sqrt_q": 4e-5}]}})
     assert channel_models(with_zero, 100.0)[0].spec == "WN"
     assert channel_models(with_zero, 100.0)[3] is None

@@ -27,8 +27,7 @@ def test_multirotor_has_two_imus_and_loses_its_other_sensor():
 
 
 def test_constraint_stage_kept_when_the_scene_has_limits(tmp_path):
-    xml = (load_scene("pendulum").path.read_text()
-           .replace('damping="0.05"/>', 'damping="0.05" limited="true" range="-1 1"/>'))
+    xml = load_scene("pendulum").path.read_text().replace('damping="0.05"/>', 'damping="0.05" limited="true" range="-1 1"/>')
     f = tmp_path / "limited.xml"
     f.write_text(xml)
     s = load_scene(f)

@@ -39,9 +39,14 @@ def test_tilted_turntable_takes_the_kinematic_path(tmp_path):
     """Axis tilted by alpha about x: the gravity reaction turns in the IMU frame,
     f(t) = (sin(w t) sin(a) g, cos(w t) sin(a) g, cos(a) g), gyro (0, 0, w)."""
     alpha = 0.3
-    xml = load_scene("turntable").path.read_text().replace(
-        '<body name="platter" pos="0 0 0.12">', f'<body name="platter" pos="0 0 0.12" euler="{math.degrees(alpha)} 0 0">'
-    ).replace('pos="0.1 0 0.03" size="0.005"', 'pos="0 0 0.03" size="0.005"')
+    xml = (
+        load_scene("turntable")
+        .path.read_text()
+        .replace(
+            '<body name="platter" pos="0 0 0.12">', f'<body name="platter" pos="0 0 0.12" euler="{math.degrees(alpha)} 0 0">'
+        )
+        .replace('pos="0.1 0 0.03" size="0.005"', 'pos="0 0 0.03" size="0.005"')
+    )
     f = tmp_path / "tilted.xml"
     f.write_text(xml)
     scene = load_scene(f)

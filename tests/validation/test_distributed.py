@@ -19,8 +19,12 @@ terms = [{ kind = "WN", sqrt_q = 1e-3 }, { kind = "RW", sqrt_q = 1e-4 }]
 
 
 def _gmwm(args, devices, tmp_path, **popen):
-    env = {**os.environ, "XLA_FLAGS": f"--xla_force_host_platform_device_count={devices}", "JAX_PLATFORMS": "cpu",
-           "GMWM_CACHE_DIR": str(tmp_path / "cache")}
+    env = {
+        **os.environ,
+        "XLA_FLAGS": f"--xla_force_host_platform_device_count={devices}",
+        "JAX_PLATFORMS": "cpu",
+        "GMWM_CACHE_DIR": str(tmp_path / "cache"),
+    }
     cmd = [sys.executable, "-m", "faces.cli", "validate", str(tmp_path / "tiny.toml"), "--no-figures", *args]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **popen)
 

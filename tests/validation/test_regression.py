@@ -20,9 +20,20 @@ def test_quick_study_has_not_regressed():
 
 
 def test_compare_flags_a_worse_rmse_and_lost_identifiability():
-    golden = {"replications": 64, "parameters": {"WN.sqrt_q@100": {
-        "rmse": 0.10, "rmse_se": 0.01, "bias": 0.0, "bias_se": 0.01, "boundary": 0.0, "converged": 1.0,
-        "identifiable": True}}}
+    golden = {
+        "replications": 64,
+        "parameters": {
+            "WN.sqrt_q@100": {
+                "rmse": 0.10,
+                "rmse_se": 0.01,
+                "bias": 0.0,
+                "bias_se": 0.01,
+                "boundary": 0.0,
+                "converged": 1.0,
+                "identifiable": True,
+            }
+        },
+    }
     same = json.loads(json.dumps(golden))
     assert compare(same, golden) == []
     # Within noise: +0.04 < 3 * sqrt(2) * 0.01 = 0.042.

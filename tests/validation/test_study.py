@@ -6,29 +6,45 @@ import pytest
 
 from validation.study import FreqResult, StudyResult, load_study, study_from_dict, summarize
 
-BASE = {"name": "t", "freqs": [100.0], "samples": 1024, "replications": 4,
-        "terms": [{"kind": "WN", "sqrt_q": 1e-3}, {"kind": "GM", "sqrt_q": 1e-4, "tau": 5.0},
-                  {"kind": "GM", "sqrt_q": 1e-4, "tau": 0.5}]}
+BASE = {
+    "name": "t",
+    "freqs": [100.0],
+    "samples": 1024,
+    "replications": 4,
+    "terms": [
+        {"kind": "WN", "sqrt_q": 1e-3},
+        {"kind": "GM", "sqrt_q": 1e-4, "tau": 5.0},
+        {"kind": "GM", "sqrt_q": 1e-4, "tau": 0.5},
+    ],
+}
 
 
 def test_parameters_follow_the_estimators_order():
     st = study_from_dict(BASE)
     # GM terms by increasing correlation time, sqrt_q before tau, as estimator.gmwm reports them.
     assert [(i, label, name) for i, label, name, _ in st.parameters()] == [
-        (0, "WN", "sqrt_q"), (1, "GM1", "sqrt_q"), (1, "GM1", "tau"), (2, "GM2", "sqrt_q"), (2, "GM2", "tau")]
+        (0, "WN", "sqrt_q"),
+        (1, "GM1", "sqrt_q"),
+        (1, "GM1", "tau"),
+        (2, "GM2", "sqrt_q"),
+        (2, "GM2", "tau"),
+    ]
     assert st.parameters()[2][3] == 0.5
 
 
-@pytest.mark.parametrize("patch, message", [
-    ({"freqs": [0]}, "freqs: 0 is not a positive"),
-    ({"duration": 10.0}, "exactly one of duration"),
-    ({"replications": 1}, "replications must be an integer >= 2"),
-    ({"terms": [{"kind": "XX", "sqrt_q": 1.0}]}, "unknown kind 'XX'"),
-    ({"terms": [{"kind": "WN", "sqrt_q": 0.0}]}, "needs a non-zero truth"),
-    ({"estimator": {"speed": 3}}, "unknown setting 'speed'"),
-    ({"channel": "mag_x"}, "channel 'mag_x' is not one of"),
-    ({"colour": 1}, "unknown key 'colour'"),
-])
+@pytest.mark.parametrize(
+    "patch, message",
+    [
+        ({"freqs": [0]}, "freqs: 0 is not a positive"),
+        ({"duration": 10.0}, "exactly one of duration"),
+        ({"replications": 1}, "replications must be an integer >= 2"),
+        ({"terms": [{"kind": "XX", "sqrt_q": 1.0}]}, "unknown kind 'XX'"),
+        ({"terms": [{"kind": "WN", "sqrt_q": 0.0}]}, "needs a non-zero truth"),
+        ({"estimator": {"speed": 3}}, "unknown setting 'speed'"),
+        ({"channel": "mag_x"}, "channel 'mag_x' is not one of"),
+        ({"colour": 1}, "unknown key 'colour'"),
+    ],
+)
 def test_bad_studies_name_the_entry(patch, message):
     with pytest.raises(ValueError, match=message):
         study_from_dict({**BASE, **patch})
@@ -64,8 +80,17 @@ def test_coverage_among_replications_with_an_interval():
     st = study_from_dict({**BASE, "terms": [{"kind": "WN", "sqrt_q": 2.0}]})
     nan = float("nan")
     # Intervals hold 2.0 in reps 0 and 1, miss in rep 2, none (boundary) in rep 3: 2 of 3.
-    fr = FreqResult(100.0, 1024, [[1.8, 2.2, 2.4, 1.6]], [True] * 4, [[False]] * 3 + [[True]], [1.0] * 4, 0.1,
-                    ci_low=[[1.5, 1.9, 2.1, nan]], ci_high=[[2.1, 2.5, 2.7, nan]])
+    fr = FreqResult(
+        100.0,
+        1024,
+        [[1.8, 2.2, 2.4, 1.6]],
+        [True] * 4,
+        [[False]] * 3 + [[True]],
+        [1.0] * 4,
+        0.1,
+        ci_low=[[1.5, 1.9, 2.1, nan]],
+        ci_high=[[2.1, 2.5, 2.7, nan]],
+    )
     (s,) = summarize(st, fr)
     assert s.coverage == pytest.approx(2 / 3) and s.interval_share == pytest.approx(0.75)
     assert s.coverage_se == pytest.approx(math.sqrt(2 / 9 / 3))
@@ -78,8 +103,15 @@ def test_batching_does_not_change_the_results():
     solver's tolerance (Levenberg-Marquardt's rtol 1e-8; seen 1.4e-11 relative)."""
     from validation.study import run_frequency
 
-    st = study_from_dict({"name": "b", "freqs": [100.0], "samples": 1024, "replications": 6,
-                          "terms": [{"kind": "WN", "sqrt_q": 1e-3}, {"kind": "RW", "sqrt_q": 1e-4}]})
+    st = study_from_dict(
+        {
+            "name": "b",
+            "freqs": [100.0],
+            "samples": 1024,
+            "replications": 6,
+            "terms": [{"kind": "WN", "sqrt_q": 1e-3}, {"kind": "RW", "sqrt_q": 1e-4}],
+        }
+    )
     one = run_frequency(st, 100.0)
     three = run_frequency(st, 100.0, batch_elements=2 * 1024)
     for a, b in zip(one.estimates, three.estimates, strict=True):
