@@ -204,10 +204,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--freq must be a finite frequency > 0 Hz (the input gives none), got {freq!r}")
     from faces.fit_cmd import enable_compile_cache
     from faces.io import dumps
-    from sim.imu_models import NoiseModel
+    from sim.imu_models import PROCESSES, NoiseModel
 
-    # canonical order, GM terms by increasing correlation time (as the estimators report them)
-    order = ["WN", "QN", "GM", "RW", "DR"]
+    # canonical order (the registry's), GM terms by increasing correlation time (as the estimators report them)
+    order = list(PROCESSES)
     terms = sorted(
         zip(spec.split("+"), kf, strict=True), key=lambda t: (order.index(t[0].strip().upper()), t[1].get("tau", 0.0))
     )

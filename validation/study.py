@@ -98,11 +98,16 @@ class Study:
     def noise_model(self, freq: float) -> NoiseModel:
         return NoiseModel.from_continuous(self.model, [p for _, p in self.terms], freq)
 
+    def ordered_terms(self) -> list[tuple[str, dict[str, float]]]:
+        """The terms in the fitted model's canonical order: the registry's order of kinds, GM terms
+        by increasing correlation time (as the estimator reports them)."""
+        order = list(PROCESSES)
+        return sorted(self.terms, key=lambda t: (order.index(t[0]), t[1].get("tau", 0.0)))
+
     def parameters(self) -> list[tuple[int, str, str, float]]:
         """(component index, kind, KF name, true value) in the fitted model's canonical order
-        (GM terms by increasing correlation time, as the estimator reports them)."""
-        order = list(PROCESSES)  # the registry's canonical order
-        terms = sorted(self.terms, key=lambda t: (order.index(t[0]), t[1].get("tau", 0.0)))
+        (:meth:`ordered_terms`)."""
+        terms = self.ordered_terms()
         out = []
         labels = term_labels([k for k, _ in terms])  # GM1, GM2 where a kind repeats: the reports' labels
         for i, ((_, params), label) in enumerate(zip(terms, labels, strict=True)):
@@ -326,8 +331,7 @@ def crlb_rel_sd(study: Study, freq: float, n: int) -> list[float]:
     """The CRLB relative SD of every parameter of ``study.parameters()`` at ``freq`` and ``n`` samples."""
     from estimator.crlb import crlb, kf_names
 
-    order = ["WN", "QN", "GM", "RW", "DR"]
-    terms = sorted(study.terms, key=lambda t: (order.index(t[0]), t[1].get("tau", 0.0)))
+    terms = study.ordered_terms()
     model = NoiseModel.from_continuous("+".join(k for k, _ in terms), [p for _, p in terms], freq)
     bound = crlb(model, freq, n)
     col = {key: j for j, key in enumerate(kf_names(bound.layout))}
