@@ -93,6 +93,7 @@ def test_gm_long_scales_stable():
     assert float(got[0] / plain[0]) < 0.7  # the filter's smoothing at the first scale
 
 
+@pytest.mark.slow  # 15-35 s of compilation on 2 cores
 def test_iir_white_noise_against_the_exact_spectral_integral():
     """nu2 = sigma2 int |H_tau(f D)|^2 |H(f)|^2 df with the exact Butterworth response (trapezoid on a
     periodic analytic integrand): the truncated impulse response is within 1e-10."""
@@ -135,7 +136,9 @@ def _simulate(model: NoiseModel, chain: Chain, n: int, keys, lsb: bool = False):
 
 
 @pytest.mark.parametrize(
-    "chain", [CHAINS[0], CHAINS[1], pytest.param(CHAINS[2], marks=pytest.mark.slow)], ids=lambda c: c.filter
+    "chain",
+    [CHAINS[0], pytest.param(CHAINS[1], marks=pytest.mark.slow), pytest.param(CHAINS[2], marks=pytest.mark.slow)],
+    ids=lambda c: c.filter,
 )
 def test_monte_carlo_within_three_se(chain):
     """Mean empirical WV of R simulations through the simulator's chain vs the theory: |z| < 3 at
@@ -196,6 +199,7 @@ def test_lag_one_of_filtered_white_noise():
     assert lag_one(y) == pytest.approx(35 / 231, abs=0.03)
 
 
+@pytest.mark.slow  # 15-35 s of compilation on 2 cores
 def test_select_never_prefers_a_white_noise_in_disguise():
     """Filtered white noise (+ a slow RW): a GM faster than 2 dt may fit the first scales better, but
     the chosen model has WN, and every candidate with such a GM is flagged and ranked last."""

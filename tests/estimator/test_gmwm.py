@@ -39,7 +39,11 @@ def _simulate(spec, kf, freq, n, reps, seed=0):
     return model, jax.vmap(lambda k: model.simulate(k, n))(keys)
 
 
-@pytest.mark.parametrize("case", list(RECOVERY))
+@pytest.mark.parametrize(
+    "case",
+    # the five-parameter case costs 85 s on 2 cores: a slow study (pytest -m slow)
+    [pytest.param(c, marks=pytest.mark.slow) if c == "WN+GM+GM+RW" else c for c in RECOVERY],
+)
 def test_recovery_of_kf_parameters(case):
     """The KF parameters come back without detectable bias. Tolerance, on the log scale:
     |mean - truth| <= 4 sd / sqrt(R) (4 Monte Carlo standard errors), and each parameter is

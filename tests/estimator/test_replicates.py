@@ -28,6 +28,7 @@ def joint():
     return xs, fit_replicates(xs, "WN+RW", FREQ)
 
 
+@pytest.mark.slow  # about 20 s each on 2 cores
 def test_one_replicate_is_the_single_fit():
     """With one recording the joint pilot, weighting, starts and solver are the single fit's."""
     x = _runs(0, (2**12,))[0]
@@ -72,6 +73,7 @@ def test_joint_objective_is_the_sum_over_runs(joint):
     assert 0.0 < float(res.p_value) < 1.0 and np.all((res.run_p_value > 0) & (res.run_p_value < 1))
 
 
+@pytest.mark.slow  # about 20 s each on 2 cores
 def test_the_joint_fit_is_more_precise_than_each_run(joint):
     """The sandwich SE of the joint fit is below every single run's (the information adds up)."""
     xs, res = joint

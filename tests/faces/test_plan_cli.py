@@ -8,6 +8,7 @@ import pytest
 from faces.cli import main
 
 
+@pytest.mark.slow  # a Monte Carlo, about 30 s on 2 cores
 def test_plan_length_reaches_target_by_monte_carlo(tmp_path, capsys):
     """WN+RW at 10 Hz, target 5%: the plan's length makes the CRLB of the RW (the limiting parameter)
     5%, and the ML estimator's Monte Carlo relative SD at that length (R = 100, SE = 5%/sqrt(200)) is

@@ -81,6 +81,7 @@ def _old_json(recording, argv_column="gyro"):
     return dumps(r.to_dict() | {"file": str(recording), "column": argv_column}) + "\n"
 
 
+@pytest.mark.slow  # a fresh process, about 25 s on 2 cores
 def test_fit_json_is_unchanged_in_process_and_in_a_fresh_process(recording, tmp_path, monkeypatch, capsys):
     cache = tmp_path / "cache"
     monkeypatch.setenv("GMWM_CACHE_DIR", str(cache))
