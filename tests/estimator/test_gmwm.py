@@ -41,8 +41,8 @@ def _simulate(spec, kf, freq, n, reps, seed=0):
 
 @pytest.mark.parametrize(
     "case",
-    # the five-parameter case costs 85 s on 2 cores: a slow study (pytest -m slow)
-    [pytest.param(c, marks=pytest.mark.slow) if c == "WN+GM+GM+RW" else c for c in RECOVERY],
+    # the five-parameter and the lone-GM cases cost 55-85 s on 2 cores: slow studies (pytest -m slow)
+    [pytest.param(c, marks=pytest.mark.slow) if c in ("WN+GM+GM+RW", "GM") else c for c in RECOVERY],
 )
 def test_recovery_of_kf_parameters(case):
     """The KF parameters come back without detectable bias. Tolerance, on the log scale:

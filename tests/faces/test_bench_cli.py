@@ -1,5 +1,7 @@
 """gmwm bench: a tiny run writes the Pareto table and figure; the Pareto rule and the grid."""
 
+import pytest
+
 from faces.cli import main
 from validation.bench_pareto import Setting, grid, pareto_front
 
@@ -23,6 +25,7 @@ def test_grid_varies_one_setting_at_a_time():
     assert Setting(16, levels_drop=3).levels == 12
 
 
+@pytest.mark.slow  # a whole (tiny) benchmark run, about 50 s on 2 cores
 def test_tiny_bench_writes_table_and_figure(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("GMWM_CACHE_DIR", str(tmp_path / "cache"))
     md, png = tmp_path / "pareto.md", tmp_path / "pareto.png"
