@@ -66,3 +66,18 @@ def at_boundary(layout: Layout, u, comp_wv: Float[Array, "K J"]):
         clamp = (lb <= LOG_BETA_DT_RANGE[0] + CLAMP_TOL) | (lb >= LOG_BETA_DT_RANGE[1] - CLAMP_TOL)
         edge = edge.at[gm].set(edge[gm] | clamp)
     return edge
+
+
+def components_json(model, kf: list[dict], at_boundary) -> list[dict]:
+    """The ``components`` list of a fit's JSON object (GMWM, maximum likelihood, joint): per
+    component its kind, estimated (discrete) and Kalman-filter parameters, KF units and boundary flag."""
+    return [
+        {
+            "kind": comp.kind,
+            "estimated": {k: float(v) for k, v in comp.params.items()},
+            "kf": {k: float(v) for k, v in table.items()},
+            "units": dict(comp.kf_units),
+            "at_boundary": bool(edge),
+        }
+        for comp, table, edge in zip(model.components, kf, at_boundary, strict=True)
+    ]

@@ -33,7 +33,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
 from sim.imu_models import NoiseModel, check_freq
 
-from .core import BOUNDARY_SHARE, at_boundary, floor_cov, masked_wv  # noqa: F401  (BOUNDARY_SHARE re-exported)
+from .core import BOUNDARY_SHARE, at_boundary, components_json, floor_cov, masked_wv  # noqa: F401  (BOUNDARY_SHARE re-exported)
 from .covariance import model_wv_covariance
 from .gof import gof_p_value
 from .layout import Layout, layout_of
@@ -258,17 +258,7 @@ class GMWMFit(eqx.Module):
 
     def to_dict(self) -> dict:
         """The JSON object of ``gmwm fit --json`` (a single, unbatched fit)."""
-        comps = []
-        for comp, kf, edge in zip(self.model.components, self.kf(), self.at_boundary, strict=True):
-            comps.append(
-                {
-                    "kind": comp.kind,
-                    "estimated": {k: float(v) for k, v in comp.params.items()},
-                    "kf": {k: float(v) for k, v in kf.items()},
-                    "units": dict(comp.kf_units),
-                    "at_boundary": bool(edge),
-                }
-            )
+        comps = components_json(self.model, self.kf(), self.at_boundary)
         return {
             "model": "+".join(self.kinds),
             "freq": float(self.freq),

@@ -53,6 +53,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
 from sim.imu_models import NoiseModel, check_freq
 
+from .core import components_json
 from .crlb import difference_autocov, whittle_information
 from .gmwm import fit, fit_many
 from .layout import Layout, layout_of
@@ -180,17 +181,7 @@ class MLEFit(eqx.Module):
 
     def to_dict(self) -> dict:
         """The JSON object of ``gmwm fit --method mle --json`` (keys of the GMWM object that apply)."""
-        comps = []
-        for comp, kf, edge in zip(self.model.components, self.kf(), self.at_boundary, strict=True):
-            comps.append(
-                {
-                    "kind": comp.kind,
-                    "estimated": {k: float(v) for k, v in comp.params.items()},
-                    "kf": {k: float(v) for k, v in kf.items()},
-                    "units": dict(comp.kf_units),
-                    "at_boundary": bool(edge),
-                }
-            )
+        comps = components_json(self.model, self.kf(), self.at_boundary)
         return {
             "model": "+".join(self.kinds),
             "method": "mle",

@@ -56,6 +56,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float, Int, PRNGKeyArray
 
 from sim.imu_models import NoiseModel, check_freq
 
+from .core import components_json
 from .covariance import model_wv_covariance
 from .gmwm import BOUNDARY_SHARE, WEIGHTINGS, solve_submodels, whitening
 from .gof import gof_p_value
@@ -273,17 +274,7 @@ class JointFit(eqx.Module):
     def to_dict(self, names: list[str] | None = None) -> dict:
         """The JSON object of ``gmwm fit FILE1 FILE2 ... --json``: the single fit's keys (``n`` is the
         total sample count, ``levels`` the stacked scale count) plus ``"replicates"``."""
-        comps = []
-        for comp, kf, edge in zip(self.model.components, self.kf(), self.at_boundary, strict=True):
-            comps.append(
-                {
-                    "kind": comp.kind,
-                    "estimated": {k: float(v) for k, v in comp.params.items()},
-                    "kf": {k: float(v) for k, v in kf.items()},
-                    "units": dict(comp.kf_units),
-                    "at_boundary": bool(edge),
-                }
-            )
+        comps = components_json(self.model, self.kf(), self.at_boundary)
         names = names or [f"run {i + 1}" for i in range(self.n_runs)]
         pv, ap = float(self.p_value), float(self.agreement_p_value)
         reps = []
