@@ -55,6 +55,8 @@ from .signals import CHANNELS, CHUNK, TrueSignals, fill_history, start_state, tr
 
 CONTROLS = ("random", "hold", "hover", "none")
 """Controller names; anything ending in ``.csv`` is a file of recorded inputs."""
+HOLD_TAU = 0.05
+"""Correlation time (s) of ``hold``'s input perturbation."""
 
 
 @dataclass(frozen=True)
@@ -404,7 +406,7 @@ def controlled_signals(
         def inputs(start, m):
             u = np.broadcast_to(u0, (m, model.nu)).copy()
             if perturb:
-                x = gauss_markov(jax.random.fold_in(key, start), m, model.nu, perturb, 0.05, scene.timestep, last[0])
+                x = gauss_markov(jax.random.fold_in(key, start), m, model.nu, perturb, HOLD_TAU, scene.timestep, last[0])
                 last[0] = x[-1]
                 u += x
             return u

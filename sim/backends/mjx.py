@@ -52,11 +52,14 @@ def sensors_forward(m: mjx.Model, d: mjx.Data) -> mjx.Data:
     return d
 
 
-def _step_fns(scene: Scene):
-    integrator = _INTEGRATORS.get(mujoco.mjtIntegrator(int(scene.model.opt.integrator)))
+def step_fns(scene: Scene, model: mujoco.MjModel | None = None):
+    """``(mjx model, sample)`` of ``model`` (default the scene's; :mod:`sim.backends.hold` passes
+    its servo model): ``sample(d, u (substeps, nu)) -> (d, reading)``, one IMU sample."""
+    model = scene.model if model is None else model
+    integrator = _INTEGRATORS.get(mujoco.mjtIntegrator(int(model.opt.integrator)))
     if integrator is None:
-        raise ValueError(f"scene {scene.name!r}: MJX has no integrator {scene.model.opt.integrator}")
-    m = mjx.put_model(scene.model)
+        raise ValueError(f"scene {scene.name!r}: MJX has no integrator {model.opt.integrator}")
+    m = mjx.put_model(model)
     cols = jnp.asarray(imu_columns(scene))
 
     def sample(d, u):
@@ -88,7 +91,7 @@ def make_rollout(scene: Scene, freq: float, n: int, chunk: int = CHUNK):
     k = scene.substeps(freq)
     nu = model.nu
     n_imu = len(scene.imus)
-    _, sample = _step_fns(scene)
+    _, sample = step_fns(scene)
     d_ref = mjx.put_data(model, start_state(scene))
     nfull, rem = divmod(n, chunk)
 

@@ -1,0 +1,221 @@
+"""Batches of controlled, contact-rich worlds: ``--control hold`` over B worlds at once, on the C
+engine (``mujoco.rollout`` in threads) or on MJX (pure JAX: jit, vmap over worlds, lax.scan over
+samples, so it runs on a GPU).
+
+Each world is :func:`sim.control.controlled_signals` under a ``hold`` control: the robot's joint
+motors become PD servos on the keyframe's pose (:func:`sim.control.servo_model`,
+``gear * force = kp (q* - q) - kd qdot + gear u0``, clipped to the motors' ``ctrlrange``). The
+servo is MuJoCo's affine actuator bias, so it is part of the model and MJX evaluates it in JAX inside
+its step (``mjx.step``'s actuation stage), at every physics step, with the contacts, joint limits
+and friction loss of the same model. World ``b``'s inputs are the baseline ``u0`` plus the
+Gauss-Markov perturbation (std ``control.perturb``, correlation time :data:`HOLD_TAU`) drawn from
+``keys[b]`` exactly as ``controlled_signals`` draws it: chunk ``c`` (``chunk`` samples) draws
+``fold_in(key, first_step)``, continuing the previous chunk's last value. With the default
+``chunk`` (:data:`sim.signals.CHUNK`) the C batch's world ``b`` *is*
+``controlled_signals(scene, freq, n, control, keys[b]).values``; MJX draws the same normals and runs
+the same recursion in JAX (a ``lax.scan``, where the C path uses ``scipy.signal.lfilter``; the two
+differ by rounding, 1e-16 relative). ``control.settle`` seconds are simulated and dropped. ``init``
+(``(qpos (B, nq), qvel (B, nv))``, see :func:`sim.backends.random_init`) gives each world its own
+initial state; by default all start from the scene's keyframe.
+
+Memory (MJX): a chunk's inputs are held for every world at once, ``B * chunk * substeps * nu * 8``
+bytes, beside the result ``B * n_imu * n * 6 * 8``: 4096 worlds of the 12-motor quadruped at 100 Hz
+(5 substeps) need 2 GB per 1024-sample chunk. Lower ``chunk`` for large B; the draws then differ
+from ``controlled_signals``' (compare with the C batch at the same ``chunk``).
+"""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+
+from ..control import HOLD_TAU, Control, check, gauss_markov, servo_model
+from ..scene import Scene
+from ..signals import CHANNELS, CHUNK
+from ._common import check_args, imu_columns, initial_qpos_qvel, start_state
+
+HOLD_BACKENDS = ("capi", "mjx")
+STEP_BYTES = 1 << 28
+"""Bound (bytes) on the states and sensor values one ``mujoco.rollout`` call returns (C batch)."""
+
+
+def _setup(scene: Scene, control: Control):
+    """The servo model, its baseline inputs ``u0`` and the perturbation std; refuses other controls."""
+    if control.kind != "hold":
+        raise ValueError(f"a hold batch needs control 'hold', got {control.kind!r}")
+    control = check(scene, control)
+    model, u0, _ = servo_model(scene, control.kp, control.kd)
+    return control, model, u0, float(control.perturb or 0.0)
+
+
+def gauss_markov_jax(key: jax.Array, steps: int, dim: int, std: float, tau: float, dt: float, x0=None, first=None):
+    """The JAX twin of :func:`sim.control.gauss_markov` (same draws from ``key``, same recursion
+    ``x_{k+1} = phi x_k + sqrt(1 - phi^2) std z_k``, ``phi = exp(-dt / tau)``), traceable:
+    ``x0 = None`` starts from ``x_0 = std N(0, 1)``, else the block continues from the previous
+    block's last value ``x0``; ``first`` (a traced bool) chooses between the two inside a jit."""
+    if std == 0 or steps == 0:
+        return jnp.zeros((steps, dim))
+    phi = float(np.exp(-dt / tau))
+    sd = std * float(np.sqrt(-np.expm1(-2.0 * dt / tau)))
+    k0, k1 = jax.random.split(key)
+    z = sd * jax.random.normal(k1, (steps, dim))
+    if x0 is None:
+        first, x0 = True, jnp.zeros(dim)
+    elif first is None:
+        first = False
+    # A new process: x_0 is the stationary draw itself (no recursion into it).
+    z = z.at[0].set(jnp.where(first, std * jax.random.normal(k0, (dim,)), z[0]))
+    prev = jnp.where(first, 0.0, x0)
+
+    def step(x, zk):
+        x = phi * x + zk
+        return x, x
+
+    return jax.lax.scan(step, prev, z)[1]
+
+
+# ------------------------------------------------------------------------------------------- C batch
+
+
+def capi_batch(
+    scene: Scene,
+    freq: float,
+    n: int,
+    keys: jax.Array,
+    control: Control,
+    *,
+    init=None,
+    chunk: int = CHUNK,
+    threads: int | None = None,
+) -> np.ndarray:
+    """Clean IMU signals of B held worlds, ``(B, n_imu, n, 6)`` float64 (rad/s, m/s^2), from
+    ``mujoco.rollout`` with ``threads`` MjData (default: the machine's cores, at most B)."""
+    control, model, u0, std = _setup(scene, control)
+    b, k = check_args(scene, freq, n, keys, init, chunk)
+    ns = round(control.settle * freq)
+    total = n + ns
+    threads = max(1, min(b, threads or os.cpu_count() or 1))
+    datas = [mujoco.MjData(model) for _ in range(threads)]
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    data = start_state(scene)
+    qpos, qvel = initial_qpos_qvel(scene, b, init)
+    state = np.empty((b, mujoco.mj_stateSize(model, spec)))
+    for w in range(b):
+        data.qpos[:], data.qvel[:] = qpos[w], qvel[w]
+        mujoco.mj_getState(model, data, state[w], spec)
+    cols, n_imu = imu_columns(scene), len(scene.imus)
+    out = np.empty((b, n_imu, total, len(CHANNELS)))
+    per_step = b * (state.shape[1] + model.nsensordata) * 8
+    block = max(1, STEP_BYTES // per_step // k) * k
+    last = [None] * b
+    for start in range(0, total, chunk):
+        m = min(chunk, total - start)
+        u = np.broadcast_to(u0, (b, m * k, model.nu)).copy()
+        if std:
+            for w in range(b):
+                x = gauss_markov(
+                    jax.random.fold_in(keys[w], start * k), m * k, model.nu, std, HOLD_TAU, scene.timestep, last[w]
+                )
+                last[w] = x[-1]
+                u[w] += x
+        for s in range(0, m * k, block):
+            steps = min(block, m * k - s)
+            states, sensordata = mj_rollout.rollout(model, datas, state, u[:, s : s + steps], nstep=steps)
+            i0 = start + s // k
+            rows = sensordata[:, ::k][:, :, cols]
+            out[:, :, i0 : i0 + steps // k] = rows.reshape(b, steps // k, n_imu, len(CHANNELS)).transpose(0, 2, 1, 3)
+            state = np.ascontiguousarray(states[:, -1])
+    return out[:, :, ns:]
+
+
+# ----------------------------------------------------------------------------------------------- MJX
+
+
+@lru_cache(maxsize=8)
+def make_mjx_rollout(scene: Scene, freq: float, n: int, control: Control, chunk: int = CHUNK):
+    """The pure-JAX hold rollout of ``scene``: a function ``(keys (B,), qpos (B, nq), qvel (B, nv)) ->
+    (B, n_imu, n, 6)`` float64 (rad/s, m/s^2), traceable (jit it, or call it inside a jitted pipeline
+    with the noise and the fit). Needs the ``mjx`` extra."""
+    from .mjx import step_fns
+
+    control, model, u0, std = _setup(scene, control)
+    k = scene.substeps(freq)
+    nu, n_imu = model.nu, len(scene.imus)
+    ns = round(control.settle * freq)
+    total = n + ns
+    _, sample = step_fns(scene, model)
+    from mujoco import mjx
+
+    d_ref = mjx.put_data(model, start_state(scene))
+    u0 = jnp.asarray(u0)
+    nfull, rem = divmod(total, chunk)
+    dt = scene.timestep
+
+    def world(qpos, qvel, key):
+        d = d_ref.replace(qpos=qpos, qvel=qvel)
+
+        def run(d, x, start, m):
+            if std:
+                p = gauss_markov_jax(jax.random.fold_in(key, start * k), m * k, nu, std, HOLD_TAU, dt, x, start == 0)
+                x = p[-1]
+                u = u0 + p
+            else:
+                u = jnp.broadcast_to(u0, (m * k, nu))
+            d, y = jax.lax.scan(sample, d, u.reshape(m, k, nu))
+            return d, x, y
+
+        x = jnp.zeros(nu)
+        ys = []
+        if nfull:
+
+            def body(carry, c):
+                d, x = carry
+                d, x, y = run(d, x, c * chunk, chunk)
+                return (d, x), y
+
+            (d, x), y = jax.lax.scan(body, (d, x), jnp.arange(nfull))
+            ys.append(y.reshape(nfull * chunk, -1))
+        if rem:
+            ys.append(run(d, x, nfull * chunk, rem)[2])
+        y = jnp.concatenate(ys) if len(ys) > 1 else ys[0]
+        return y[ns:].reshape(n, n_imu, len(CHANNELS)).transpose(1, 0, 2)
+
+    def rollout(keys, qpos, qvel):
+        return jax.vmap(world)(qpos, qvel, keys)
+
+    return rollout
+
+
+@lru_cache(maxsize=8)
+def _jitted(scene: Scene, freq: float, n: int, control: Control, chunk: int):
+    return jax.jit(make_mjx_rollout(scene, freq, n, control, chunk))
+
+
+def mjx_batch(
+    scene: Scene, freq: float, n: int, keys: jax.Array, control: Control, *, init=None, chunk: int = CHUNK
+) -> jax.Array:
+    """Clean IMU signals of B held worlds, ``(B, n_imu, n, 6)`` float64 JAX array (rad/s, m/s^2),
+    stepped by MJX (compiled once per scene, frequency, length, control and chunk)."""
+    _setup(scene, control)
+    b, _ = check_args(scene, freq, n, keys, init, chunk)
+    qpos, qvel = (jnp.asarray(a, jnp.float64) for a in initial_qpos_qvel(scene, b, init))
+    return _jitted(scene, float(freq), int(n), control, int(chunk))(keys, qpos, qvel)
+
+
+def hold_batch(scene: Scene, freq: float, n: int, keys: jax.Array, control: Control, *, backend: str = "capi", **kw):
+    """B held worlds on ``backend`` (``capi`` or ``mjx``); see the module docstring."""
+    if backend == "capi":
+        return capi_batch(scene, freq, n, keys, control, **kw)
+    if backend == "mjx":
+        from ._common import available
+
+        if not available("mjx"):
+            raise ImportError("backend 'mjx' needs mujoco.mjx: pip install -e '.[mjx]'")
+        return mjx_batch(scene, freq, n, keys, control, **kw)
+    raise ValueError(f"unknown hold backend {backend!r}; expected one of {', '.join(HOLD_BACKENDS)}")
