@@ -24,8 +24,13 @@
   clipped to ``ctrlrange``, where ``B`` (6 x nu) is each actuator's body-frame wrench per unit
   input from its site, gear and gain, and the weight ``m g`` (the root's subtree mass less gravity
   compensation); the yaw torque is scaled down as far as needed to keep the inputs in range
-  (thrust, roll and pitch first). The keyframe's ``ctrl`` is not needed. Cost: a Python controller
-  call per physics step (about 20x ``mj_step`` on a small quadrotor).
+  (thrust, roll and pitch first). The keyframe's ``ctrl`` is not needed. The controller is a
+  digital one, as a flight controller is: it runs every ``P`` physics steps (``rate``, default
+  :data:`HOVER_RATE` = 100 Hz, rounded up to a whole number of steps, :func:`hover_period`) from
+  the state at that step, and its inputs are held in between (a zero-order hold); MuJoCo steps the
+  ``P`` steps in C. The physics (the airframe, thrusters, timestep, contacts) is the model's; only
+  how often the inputs change is the controller's. ``rate`` at or above ``1 / timestep`` gives the
+  controller at every physics step (the cost: a Python call per step, about 20x ``mj_step`` alone).
 - a CSV file: recorded inputs, header ``t`` then one column per actuator (the actuators' names in
   any order, or exactly ``nu`` columns in the model's order); held from each row's ``t`` (s, from
   the start of the simulation, settling included) to the next (a zero-order hold, as a digital
@@ -57,6 +62,10 @@ CONTROLS = ("random", "hold", "hover", "none")
 """Controller names; anything ending in ``.csv`` is a file of recorded inputs."""
 HOLD_TAU = 0.05
 """Correlation time (s) of ``hold``'s input perturbation."""
+HOVER_RATE = 100.0
+"""Default update rate (Hz) of the ``hover`` controller: a flight controller's loop rate, 25x the
+4 Hz attitude loop's natural frequency (``omega_n T = 0.25``: the hold's half-period delay costs 7
+degrees of phase at the attitude loop's crossover)."""
 
 
 @dataclass(frozen=True)
@@ -70,6 +79,8 @@ class Control:
     0); ``hover`` in m and rad for the set point (default 0.05)."""
     tau: float = 2.0
     """Correlation time (s) of the perturbation (``hover``'s set point; ``hold`` uses 0.05 s)."""
+    rate: float = HOVER_RATE
+    """``hover``: the controller's update rate (Hz), at least this (see :func:`hover_period`)."""
     settle: float = 0.0
     kp: float = 100.0
     """``hold``: servo stiffness per joint (N m/rad on hinges, N/m on slides). 100 keeps the 11 kg
@@ -101,6 +112,7 @@ def check(scene: Scene, control: Control) -> Control:
         if scene.motion != "dynamic":
             raise ValueError(f"scene {scene.name!r} is {scene.motion}: control applies to a dynamic (stepped) scene")
     if control.kind == "hover":
+        hover_period(scene.timestep, control.rate)
         _root(scene.model, scene.name)
         hover_allocation(scene.model, start_state(scene), scene.name)
     if control.kind == "file":
@@ -301,16 +313,19 @@ class Hover:
         self.lo = np.where(model.actuator_ctrllimited, lim[:, 0], -np.inf)
         self.hi = np.where(model.actuator_ctrllimited, lim[:, 1], np.inf)
         self._pinv, self._lo, self._hi = self.pinv.tolist(), self.lo.tolist(), self.hi.tolist()
+        # Plain floats, once: at 3-vectors, numpy's per-call overhead is most of the controller's cost.
+        self._sp = self.setpoint.tolist()
+        self._up, self._p0 = self.up.tolist(), self.p0.tolist()
+        self._kr, self._kw, self._j = self.kr.tolist(), self.kw.tolist(), self.inertia.tolist()
 
     def __call__(self, data: mujoco.MjData, step: int) -> None:
-        # Plain floats: at 3-vectors, numpy's per-call overhead is most of a physics step's cost.
-        sx, sy, sz, syaw = self.setpoint[min(step, len(self.setpoint) - 1)].tolist()
+        sx, sy, sz, syaw = self._sp[min(step, len(self._sp) - 1)]
         px, py, pz = data.xpos[self.body].tolist()
         q = data.qvel.tolist()
         vx, vy, vz, wx, wy, wz = q[self.dof : self.dof + 6]
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = data.xmat[self.body].tolist()
-        ux, uy, uz = self.up.tolist()
-        p0x, p0y, p0z = self.p0.tolist()
+        ux, uy, uz = self._up
+        p0x, p0y, p0z = self._p0
         kp, kv, m = self.kp, self.kv, self.mass
         fx = m * (ux - kp * (px - p0x - sx) - kv * vx)
         fy = m * (uy - kp * (py - p0y - sy) - kv * vy)
@@ -325,28 +340,21 @@ class Hover:
         nb = math.sqrt(b2x * b2x + b2y * b2y + b2z * b2z)
         b2x, b2y, b2z = b2x / nb, b2y / nb, b2z / nb
         b1x, b1y, b1z = b2y * b3z - b2z * b3y, b2z * b3x - b2x * b3z, b2x * b3y - b2y * b3x
-        # E = Rd^T R; e_R = vee(E - E^T) / 2
-        c0, c1, c2 = (r00, r10, r20), (r01, r11, r21), (r02, r12, r22)  # the columns of R
-        d0, d1, d2 = (b1x, b1y, b1z), (b2x, b2y, b2z), (b3x, b3y, b3z)  # the columns of Rd
-
-        def dot(a, b):
-            return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-        ex = 0.5 * (dot(d2, c1) - dot(d1, c2))
-        ey = 0.5 * (dot(d0, c2) - dot(d2, c0))
-        ez = 0.5 * (dot(d1, c0) - dot(d0, c1))
-        (kr0, kr1, kr2), (kw0, kw1, kw2) = self.kr.tolist(), self.kw.tolist()
-        j = self.inertia.tolist()
+        # E = Rd^T R with R's columns c_i = (r0i, r1i, r2i) and Rd's (b1, b2, b3); e_R = vee(E - E^T) / 2
+        ex = 0.5 * ((b3x * r01 + b3y * r11 + b3z * r21) - (b2x * r02 + b2y * r12 + b2z * r22))
+        ey = 0.5 * ((b1x * r02 + b1y * r12 + b1z * r22) - (b3x * r00 + b3y * r10 + b3z * r20))
+        ez = 0.5 * ((b2x * r00 + b2y * r10 + b2z * r20) - (b1x * r01 + b1y * r11 + b1z * r21))
+        (kr0, kr1, kr2), (kw0, kw1, kw2) = self._kr, self._kw
+        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = self._j
         ax, ay, az = -kr0 * ex - kw0 * wx, -kr1 * ey - kw1 * wy, -kr2 * ez - kw2 * wz
-        jw = [j[k][0] * wx + j[k][1] * wy + j[k][2] * wz for k in range(3)]
-        tau = [
-            j[0][0] * ax + j[0][1] * ay + j[0][2] * az + wy * jw[2] - wz * jw[1],
-            j[1][0] * ax + j[1][1] * ay + j[1][2] * az + wz * jw[0] - wx * jw[2],
-            j[2][0] * ax + j[2][1] * ay + j[2][2] * az + wx * jw[1] - wy * jw[0],
-        ]
-        wrench = (dot(c0, (fx, fy, fz)), dot(c1, (fx, fy, fz)), dot(c2, (fx, fy, fz)), tau[0], tau[1])
-        main = [sum(a * b for a, b in zip(row[:5], wrench, strict=True)) for row in self._pinv]
-        yaw_u = [row[5] * tau[2] for row in self._pinv]
+        jw0, jw1, jw2 = j00 * wx + j01 * wy + j02 * wz, j10 * wx + j11 * wy + j12 * wz, j20 * wx + j21 * wy + j22 * wz
+        t0 = j00 * ax + j01 * ay + j02 * az + wy * jw2 - wz * jw1
+        t1 = j10 * ax + j11 * ay + j12 * az + wz * jw0 - wx * jw2
+        t2 = j20 * ax + j21 * ay + j22 * az + wx * jw1 - wy * jw0
+        # The body-frame wrench (R^T f, tau_x, tau_y), then u = B^+ w, the yaw column apart.
+        w0, w1, w2 = r00 * fx + r10 * fy + r20 * fz, r01 * fx + r11 * fy + r21 * fz, r02 * fx + r12 * fy + r22 * fz
+        main = [p0 * w0 + p1 * w1 + p2 * w2 + p3 * t0 + p4 * t1 for p0, p1, p2, p3, p4, _ in self._pinv]
+        yaw_u = [row[5] * t2 for row in self._pinv]
         scale = 1.0
         for mi, yi, lo, hi in zip(main, yaw_u, self._lo, self._hi, strict=True):
             if yi > 0 and hi < math.inf:
@@ -425,8 +433,9 @@ def controlled_signals(
             return np.zeros((m, model.nu))
     else:  # hover: closed loop
         perturb = 0.05 if control.perturb is None else control.perturb
-        info |= {"perturb": perturb, "tau": control.tau}
-        values = _hover(scene, freq, total, k, perturb, control.tau, key)
+        period = hover_period(scene.timestep, control.rate)
+        info |= {"perturb": perturb, "tau": control.tau, "rate": 1.0 / (period * scene.timestep)}
+        values = _hover(scene, freq, total, k, perturb, control.tau, key, rate=control.rate)
         return _signals(scene, freq, n, values[:, ns:], k), info
     values = _open_loop(scene, model, total, k, inputs, progress)
     return _signals(scene, freq, n, values[:, ns:], k), info
@@ -465,7 +474,9 @@ def _open_loop(scene: Scene, model, total: int, k: int, inputs, progress: bool) 
     return out
 
 
-def _hover(scene: Scene, freq: float, total: int, k: int, perturb: float, tau: float, key, track: bool = False):
+def _hover(
+    scene: Scene, freq: float, total: int, k: int, perturb: float, tau: float, key, track: bool = False, rate=HOVER_RATE
+):
     model = scene.model
     data = start_state(scene)
     if scene.latency:
@@ -477,17 +488,35 @@ def _hover(scene: Scene, freq: float, total: int, k: int, perturb: float, tau: f
     cols, nimu = _cols(scene), len(scene.imus)
     out = np.empty((nimu, total, len(CHANNELS)))
     pos = np.empty((total, 3)) if track else None
+    period = hover_period(scene.timestep, rate)
+    # Events: a controller update every `period` steps, a sensor reading at each sample's first step
+    # (mj_step evaluates the sensors before integrating); MuJoCo steps in C from one event to the next.
     step = 0
     for s in range(total):
         if track:
             pos[s] = data.xpos[ctl.body]
-        for sub in range(k):
+        end = step + k
+        if step % period == 0:
             ctl(data, step)
-            mujoco.mj_step(model, data)
-            if sub == 0:
-                out[:, s] = data.sensordata[cols].reshape(nimu, len(CHANNELS))
-            step += 1
+        mujoco.mj_step(model, data)
+        out[:, s] = data.sensordata[cols].reshape(nimu, len(CHANNELS))
+        step += 1
+        while step < end:
+            if step % period == 0:
+                ctl(data, step)
+            nxt = min(end, (step // period + 1) * period)
+            mujoco.mj_step(model, data, nxt - step)
+            step = nxt
     return (out, pos) if track else out
+
+
+def hover_period(timestep: float, rate: float) -> int:
+    """Physics steps between two updates of the hover controller: ``floor(1 / (rate * timestep))``
+    (at least 1), so that the controller runs at ``rate`` Hz or faster (1e-9 relative slack, so
+    that 100 Hz at a 0.002 s step is 5 steps, not 4)."""
+    if not (rate > 0 and math.isfinite(rate)):
+        raise ValueError(f"hover rate must be a finite number of Hz > 0, got {rate!r}")
+    return max(1, math.floor(1.0 / (rate * timestep) * (1 + 1e-9)))
 
 
 def hover_track(scene: Scene, freq: float, n: int, control: Control, key: jax.Array) -> np.ndarray:
@@ -497,4 +526,4 @@ def hover_track(scene: Scene, freq: float, n: int, control: Control, key: jax.Ar
     k = scene.substeps(freq)
     ns = round(control.settle * freq)
     perturb = 0.05 if control.perturb is None else control.perturb
-    return _hover(scene, freq, n + ns, k, perturb, control.tau, key, track=True)[1][ns:]
+    return _hover(scene, freq, n + ns, k, perturb, control.tau, key, track=True, rate=control.rate)[1][ns:]
