@@ -24,7 +24,10 @@
   clipped to ``ctrlrange``, where ``B`` (6 x nu) is each actuator's body-frame wrench per unit
   input from its site, gear and gain, and the weight ``m g`` (the root's subtree mass less gravity
   compensation); the yaw torque is scaled down as far as needed to keep the inputs in range
-  (thrust, roll and pitch first). The keyframe's ``ctrl`` is not needed. The controller is a
+  (thrust, roll and pitch first). Thrusters whose yaw torque is tied to their roll or pitch torque
+  (Menagerie's Skydio X2: :func:`yaw_free`) cannot hold a heading: the yaw is then left free (the
+  desired heading is the airframe's own, the allocation serves thrust, roll and pitch), and
+  ``truth.json`` says ``"yaw": "free"``. The keyframe's ``ctrl`` is not needed. The controller is a
   digital one, as a flight controller is: it runs every ``P`` physics steps (``rate``, default
   :data:`HOVER_RATE` = 100 Hz, rounded up to a whole number of steps, :func:`hover_period`) from
   the state at that step, and its inputs are held in between (a zero-order hold); MuJoCo steps the
@@ -264,16 +267,24 @@ def hover_allocation(model: mujoco.MjModel, data: mujoco.MjData, where: str) -> 
         t = rs @ model.actuator_gear[i, 3:] * gain + np.cross(data.site_xpos[s] - pb, f)
         b[:3, i], b[3:, i] = rb.T @ f, rb.T @ t
         sites.append(i)
-    if np.linalg.matrix_rank(b[[2, 3, 4, 5]]) < 4:
+    if np.linalg.matrix_rank(b[[2, 3, 4]]) < 3:
         raise ValueError(
             f"scene {where!r}: hover needs thrusters (site actuators) that give a vertical force and torques about "
-            f"all three axes; the model's {len(sites)} site actuators do not"
+            f"the roll and pitch axes; the model's {len(sites)} site actuators do not"
         )
     subtree = [k for k in range(model.nbody) if _descends(model, k, body)]
     weight = float(sum(model.body_mass[k] * (1.0 - model.body_gravcomp[k]) for k in subtree)) * float(
         np.linalg.norm(model.opt.gravity)
     )
     return b, weight
+
+
+def yaw_free(b: np.ndarray) -> bool:
+    """Whether the thrusters' yaw torque is not independent of their thrust, roll and pitch torques
+    (``B``'s yaw row in the span of the other three): the yaw cannot be controlled and is left free.
+    Menagerie's Skydio X2 is such a model: each side's two rotors have the same reaction-torque
+    sign, so the yaw torque is a fixed multiple of the roll torque."""
+    return bool(np.linalg.matrix_rank(b[[2, 3, 4, 5]]) < 4)
 
 
 def _descends(model: mujoco.MjModel, k: int, root: int) -> bool:
@@ -296,6 +307,11 @@ class Hover:
         j = _root(model, where)
         self.body, self.dof = int(model.jnt_bodyid[j]), int(model.jnt_dofadr[j])
         self.b, weight = hover_allocation(model, data, where)
+        self.free_yaw = yaw_free(self.b)
+        if self.free_yaw:  # allocate thrust, roll and pitch only; the heading follows the airframe's
+            self.b = self.b.copy()
+            self.b[5] = 0.0
+            yaw_hz = 0.0
         self.pinv = np.linalg.pinv(self.b)
         m = np.zeros((model.nv, model.nv))
         mujoco.mj_fullM(model, data, m)
@@ -335,7 +351,8 @@ class Hover:
             b3x, b3y, b3z = fx / nf, fy / nf, fz / nf
         else:  # no weight to carry (gravity compensation) and on the set point: keep level
             b3x, b3y, b3z = 0.0, 0.0, 1.0
-        cx, cy = math.cos(self.yaw0 + syaw), math.sin(self.yaw0 + syaw)
+        yaw = math.atan2(r10, r00) if self.free_yaw else self.yaw0 + syaw
+        cx, cy = math.cos(yaw), math.sin(yaw)
         b2x, b2y, b2z = -b3z * cy, b3z * cx, b3x * cy - b3y * cx  # b3 x (cx, cy, 0)
         nb = math.sqrt(b2x * b2x + b2y * b2y + b2z * b2z)
         b2x, b2y, b2z = b2x / nb, b2y / nb, b2z / nb
@@ -434,7 +451,13 @@ def controlled_signals(
     else:  # hover: closed loop
         perturb = 0.05 if control.perturb is None else control.perturb
         period = hover_period(scene.timestep, control.rate)
-        info |= {"perturb": perturb, "tau": control.tau, "rate": 1.0 / (period * scene.timestep)}
+        b, _ = hover_allocation(scene.model, start_state(scene), scene.name)
+        info |= {
+            "perturb": perturb,
+            "tau": control.tau,
+            "rate": 1.0 / (period * scene.timestep),
+            "yaw": "free" if yaw_free(b) else "held",
+        }
         values = _hover(scene, freq, total, k, perturb, control.tau, key, rate=control.rate)
         return _signals(scene, freq, n, values[:, ns:], k), info
     values = _open_loop(scene, model, total, k, inputs, progress)

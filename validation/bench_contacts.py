@@ -10,8 +10,9 @@ bare ``imu`` site. Three ways to get the same physics:
    outputs allocated beforehand (the floor: what the physics costs).
 3. A plain Python loop of ``mj_step`` (what a user would otherwise write).
 
-Then the closed-loop ``hover`` on the test quadrotor (a Python controller at every physics step)
-against ``mj_step`` alone with the keyframe's inputs. Target (issue 19): the stepped path within
+Then the closed-loop ``hover`` on the test quadrotor (a Python controller at its default 100 Hz, the
+physics steps between updates in C; and at every physics step) against ``mj_step`` alone with the
+keyframe's inputs. Target (issue 19): the stepped path within
 1.5x of bare rollout.
 
     python -m validation.bench_contacts [--seconds 60] [--freq 100] [--out results/bench_contacts.md]
@@ -91,6 +92,9 @@ def main(argv=None) -> str:
     hov = C.Control(kind="hover")
     C.controlled_signals(q, freq, min(n, 100), hov, key)
     t_hover = _best(lambda: C.controlled_signals(q, freq, n, hov, key), 1)
+    every = C.Control(kind="hover", rate=1.0 / q.timestep)  # the controller at every physics step
+    C.controlled_signals(q, freq, min(n, 100), every, key)
+    t_every = _best(lambda: C.controlled_signals(q, freq, n, every, key), 1)
 
     def hover_bare():
         dd = start_state(q)
@@ -103,7 +107,8 @@ def main(argv=None) -> str:
         ("quadruped hold: controlled_signals (chunked rollout)", steps, t_ours),
         ("quadruped: mujoco.rollout alone, same model and inputs", steps, t_bare),
         ("quadruped: Python loop of mj_step", steps, t_loop),
-        ("quadrotor hover: closed loop at every step (Python controller)", n * kq, t_hover),
+        (f"quadrotor hover: controller at {C.HOVER_RATE:g} Hz (default), C steps between updates", n * kq, t_hover),
+        ("quadrotor hover: controller at every physics step (Python call per step)", n * kq, t_every),
         ("quadrotor: mj_step loop alone, keyframe inputs", n * kq, t_hover_bare),
     ]
     lines = [
@@ -120,10 +125,10 @@ def main(argv=None) -> str:
     lines += [
         "",
         f"Ratio hold / bare rollout: {t_ours / t_bare:.2f} (target <= 1.5); Python mj_step loop / bare rollout: "
-        f"{t_loop / t_bare:.2f}; hover closed loop / mj_step alone: {t_hover / t_hover_bare:.2f}.",
+        f"{t_loop / t_bare:.2f}; hover at {C.HOVER_RATE:g} Hz / mj_step alone: {t_hover / t_hover_bare:.2f} "
+        f"(at every step: {t_every / t_hover_bare:.2f}).",
         "",
-        "GPU path for batches of worlds (MJX / MuJoCo Warp): not measured here (sim/backends has them "
-        "for the random inputs only).",
+        "GPU path for batches of held worlds: `python -m validation.bench_hold_batch` (MJX beside the C engine).",
     ]
     return emit("\n".join(lines) + "\n", args.out)
 

@@ -65,3 +65,33 @@ def test_hover_rate_changes_only_the_inputs_timing():
     assert np.linalg.norm(slow - slow[0], axis=1).max() > 0.005  # it manoeuvres
     with pytest.raises(ValueError, match="hover rate must be"):
         C.check(scene, C.Control(kind="hover", rate=0.0))
+
+
+def test_hover_with_the_yaw_tied_to_the_roll(tmp_path):
+    # Menagerie's Skydio X2 layout: the rotors on each side share their reaction-torque sign (thrust1
+    # and thrust4 at y < 0 negative, thrust2 and thrust3 at y > 0 positive), so the yaw torque is
+    # 0.0201 / 0.15 times the roll torque and no heading can be held; and its 0.01 s timestep (the
+    # controller at every step at 100 Hz). The hover leaves the yaw free and still holds position.
+    xml = QUADROTOR.read_text()
+    xml = xml.replace(
+        'name="thrust3" site="thrust3" gear="0 0 1 0 0 -.0201"', 'name="thrust3" site="thrust3" gear="0 0 1 0 0 .0201"'
+    )
+    xml = xml.replace(
+        'name="thrust4" site="thrust4" gear="0 0 1 0 0 .0201"', 'name="thrust4" site="thrust4" gear="0 0 1 0 0 -.0201"'
+    )
+    xml = xml.replace('timestep="0.002"', 'timestep="0.01"')
+    assert xml.count(" .0201") == 2 and xml.count("-.0201") == 2 and 'timestep="0.01"' in xml
+    (tmp_path / "x2like.xml").write_text(xml)
+    scene = load_scene(tmp_path / "x2like.xml", keyframe="hover")
+    b, _ = C.hover_allocation(scene.model, start_state(scene), scene.name)
+    assert C.yaw_free(b) and not C.yaw_free(C.hover_allocation(*_quad())[0])
+    pos = C.hover_track(scene, 100.0, 1000, C.Control(kind="hover"), KEY)  # 10 s
+    assert np.linalg.norm(pos - pos[0], axis=1).max() < 0.5
+    sig, info = C.controlled_signals(scene, 100.0, 1000, C.Control(kind="hover"), KEY)
+    assert info["yaw"] == "free" and info["rate"] == pytest.approx(100.0)
+    assert abs(sig.values[0, :, 5].mean() - 9.81) < 0.1 and np.abs(sig.values[0, :, :3]).max() < 2.0  # no tumble
+
+
+def _quad():
+    s = load_scene(QUADROTOR, keyframe="hover")
+    return s.model, start_state(s), s.name
