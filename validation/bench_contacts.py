@@ -90,10 +90,9 @@ def main(argv=None) -> str:
     q = load_scene(MODELS / "quadrotor.xml", keyframe="hover")
     kq = q.substeps(freq)
     hov = C.Control(kind="hover")
-    C.controlled_signals(q, freq, min(n, 100), hov, key)
-    t_hover = _best(lambda: C.controlled_signals(q, freq, n, hov, key), 1)
     every = C.Control(kind="hover", rate=1.0 / q.timestep)  # the controller at every physics step
-    C.controlled_signals(q, freq, min(n, 100), every, key)
+    C.controlled_signals(q, freq, n, hov, key)  # warm: the set point's draws compile once per length
+    t_hover = _best(lambda: C.controlled_signals(q, freq, n, hov, key), args.repeat)
     t_every = _best(lambda: C.controlled_signals(q, freq, n, every, key), 1)
 
     def hover_bare():
