@@ -1,6 +1,7 @@
 """Batches of controlled, contact-rich worlds: ``--control hold`` over B worlds at once, on the C
-engine (``mujoco.rollout`` in threads) or on MJX (pure JAX: jit, vmap over worlds, lax.scan over
-samples, so it runs on a GPU).
+engine (``mujoco.rollout`` in threads), on MJX (pure JAX: jit, vmap over worlds, lax.scan over
+samples, so it runs on a GPU) or on MuJoCo Warp (float32 kernels, CUDA graphs; the inputs drawn on
+the host a chunk at a time, the servo inside ``mjw.step`` as MuJoCo's affine bias).
 
 Each world is :func:`sim.control.controlled_signals` under a ``hold`` control: the robot's joint
 motors become PD servos on the keyframe's pose (:func:`sim.control.servo_model`,
@@ -40,7 +41,7 @@ from ..scene import Scene
 from ..signals import CHANNELS, CHUNK
 from ._common import check_args, imu_columns, initial_qpos_qvel, start_state
 
-HOLD_BACKENDS = ("capi", "mjx")
+HOLD_BACKENDS = ("capi", "mjx", "warp")
 STEP_BYTES = 1 << 28
 """Bound (bytes) on the states and sensor values one ``mujoco.rollout`` call returns (C batch)."""
 
@@ -113,17 +114,11 @@ def capi_batch(
     out = np.empty((b, n_imu, total, len(CHANNELS)))
     per_step = b * (state.shape[1] + model.nsensordata) * 8
     block = max(1, STEP_BYTES // per_step // k) * k
-    last = [None] * b
+    inputs = _host_inputs(scene, model, u0, std, keys, k)
+    last = None
     for start in range(0, total, chunk):
         m = min(chunk, total - start)
-        u = np.broadcast_to(u0, (b, m * k, model.nu)).copy()
-        if std:
-            for w in range(b):
-                x = gauss_markov(
-                    jax.random.fold_in(keys[w], start * k), m * k, model.nu, std, HOLD_TAU, scene.timestep, last[w]
-                )
-                last[w] = x[-1]
-                u[w] += x
+        u, last = inputs(start, m, last)
         for s in range(0, m * k, block):
             steps = min(block, m * k - s)
             states, sensordata = mj_rollout.rollout(model, datas, state, u[:, s : s + steps], nstep=steps)
@@ -132,6 +127,42 @@ def capi_batch(
             out[:, :, i0 : i0 + steps // k] = rows.reshape(b, steps // k, n_imu, len(CHANNELS)).transpose(0, 2, 1, 3)
             state = np.ascontiguousarray(states[:, -1])
     return out[:, :, ns:]
+
+
+def _host_inputs(scene: Scene, model, u0, std: float, keys, k: int):
+    """``inputs(start, m, last) -> (u (B, m * k, nu), last)``: each world's baseline plus its
+    perturbation, drawn as :func:`capi_batch` draws it (numpy, float64)."""
+
+    def inputs(start, m, last):
+        b = keys.shape[0]
+        u = np.broadcast_to(u0, (b, m * k, model.nu)).copy()
+        last = [None] * b if last is None else last
+        if std:
+            for w in range(b):
+                x = gauss_markov(
+                    jax.random.fold_in(keys[w], start * k), m * k, model.nu, std, HOLD_TAU, scene.timestep, last[w]
+                )
+                last[w] = x[-1]
+                u[w] += x
+        return u, last
+
+    return inputs
+
+
+def warp_batch(
+    scene: Scene, freq: float, n: int, keys: jax.Array, control: Control, *, init=None, chunk: int = CHUNK, device=None
+) -> np.ndarray:
+    """Clean IMU signals of B held worlds, ``(B, n_imu, n, 6)`` (float32 physics returned as float64),
+    stepped by MuJoCo Warp (:mod:`sim.backends.warp`) with the servo model and the same inputs as
+    :func:`capi_batch` (drawn on the host, a chunk at a time). Needs the ``warp`` extra."""
+    from .warp import rollout_batch
+
+    control, model, u0, std = _setup(scene, control)
+    _, k = check_args(scene, freq, n, keys, init, chunk)
+    ns = round(control.settle * freq)
+    inputs = _host_inputs(scene, model, u0, std, keys, k)
+    y = rollout_batch(scene, freq, n + ns, keys, init=init, chunk=chunk, device=device, model=model, inputs=inputs)
+    return y[:, :, ns:]
 
 
 # ----------------------------------------------------------------------------------------------- MJX
@@ -209,13 +240,13 @@ def mjx_batch(
 
 
 def hold_batch(scene: Scene, freq: float, n: int, keys: jax.Array, control: Control, *, backend: str = "capi", **kw):
-    """B held worlds on ``backend`` (``capi`` or ``mjx``); see the module docstring."""
+    """B held worlds on ``backend`` (``capi``, ``mjx`` or ``warp``); see the module docstring."""
     if backend == "capi":
         return capi_batch(scene, freq, n, keys, control, **kw)
-    if backend == "mjx":
+    if backend in ("mjx", "warp"):
         from ._common import available
 
-        if not available("mjx"):
-            raise ImportError("backend 'mjx' needs mujoco.mjx: pip install -e '.[mjx]'")
-        return mjx_batch(scene, freq, n, keys, control, **kw)
+        if not available(backend):
+            raise ImportError(f"backend {backend!r} is not installed: pip install -e '.[{backend}]'")
+        return (mjx_batch if backend == "mjx" else warp_batch)(scene, freq, n, keys, control, **kw)
     raise ValueError(f"unknown hold backend {backend!r}; expected one of {', '.join(HOLD_BACKENDS)}")

@@ -91,12 +91,16 @@ def rollout_batch(
     init=None,
     chunk: int = CHUNK,
     device: str | None = None,
+    model=None,
+    inputs=None,
 ) -> np.ndarray:
     """Clean IMU signals of B worlds, ``(B, n_imu, n, 6)`` (float32 physics returned as float64;
     rad/s, m/s^2), stepped by MuJoCo Warp on ``device`` (default: warp's, a GPU when there is one).
-    See :mod:`sim.backends`."""
+    See :mod:`sim.backends`. ``model`` (default the scene's) and ``inputs(start, m, last) -> (u (B,
+    m * substeps, nu), last)`` (default the random inputs) let :mod:`sim.backends.hold` run its servo
+    model and inputs."""
     b, k = check_args(scene, freq, n, keys, init, chunk)
-    model = scene.model
+    model = scene.model if model is None else model
     nu = model.nu
     cols_np = imu_columns(scene)
     n_imu = len(scene.imus)
@@ -131,7 +135,10 @@ def rollout_batch(
         for start in range(0, n, chunk):
             mc = min(chunk, n - start)
             if nu:
-                uc, u_last = batch_controls(scene, freq, mc, keys, start, u_last)
+                if inputs is None:
+                    uc, u_last = batch_controls(scene, freq, mc, keys, start, u_last)
+                else:
+                    uc, u_last = inputs(start, mc, u_last)
                 full = np.zeros(u.shape, np.float32)
                 full[:, : mc * k] = np.asarray(uc)
                 u.assign(full)

@@ -18,6 +18,10 @@ Tolerances:
   ``1e-4`` lies between the seen gap (10x below) and the a-priori bound (10x above); a real
   modelling difference (an input one step late, the servo's damping or bias lost, a missed
   acceleration stage) moves the readings by >= 1e-2 (the 0.02 rad perturbation at kp = 100 N m/rad).
+- MuJoCo Warp (float32) vs the C batch: ``WARP_HOLD_ATOL = 1e-2``. Float32's unit roundoff 6e-8
+  puts a contact solution within ``sqrt(6e-8) = 2.4e-4`` relative of the float64 one at best (the
+  same quadratic-cost argument), 2.4e-3 m/s^2 at 10 m/s^2; 1e-2 is 4x that, over 20 samples. Not
+  yet run (no warp on the development machine): the GPU run is the first check.
 - The perturbation in JAX vs ``gauss_markov`` (scipy's lfilter): the same draws and recursion,
   1e-15 relative.
 """
@@ -36,6 +40,8 @@ from sim.scene import load_scene
 QUADRUPED = Path(__file__).parent / "models" / "quadruped.xml"
 MJX_HOLD_ATOL = 1e-4
 KEY = jax.random.key(4)
+WARP_HOLD_ATOL = 1e-2
+needs_warp = pytest.mark.skipif(not backends.available("warp"), reason="extra 'warp' (mujoco-warp) not installed")
 needs_mjx = pytest.mark.skipif(not backends.available("mjx"), reason="extra 'mjx' (mujoco-mjx) not installed")
 
 
@@ -81,7 +87,7 @@ def test_gauss_markov_jax_is_gauss_markov():
 def test_hold_batch_refuses_other_controls():
     with pytest.raises(ValueError, match="needs control 'hold'"):
         hold.hold_batch(_scene(), 100.0, 10, jax.random.split(KEY, 2), C.Control(kind="random"))
-    with pytest.raises(ValueError, match="unknown hold backend 'gpu'; expected one of capi, mjx"):
+    with pytest.raises(ValueError, match="unknown hold backend 'gpu'; expected one of capi, mjx, warp"):
         hold.hold_batch(_scene(), 100.0, 10, jax.random.split(KEY, 2), C.Control(kind="hold"), backend="gpu")
 
 
@@ -98,3 +104,15 @@ def test_mjx_hold_matches_capi():
     np.testing.assert_allclose(np.asarray(y), ref, rtol=0, atol=MJX_HOLD_ATOL)
     assert np.abs(ref[0] - ref[1]).max() > 1e-2  # the comparison sees each world's own inputs
     assert abs(ref[:, 0, :, 5].mean() - 9.81) < 0.5  # standing: the accelerometer carries the weight
+
+
+@needs_warp
+def test_warp_hold_matches_capi():
+    scene = _scene()
+    ctl = C.Control(kind="hold", perturb=0.1)  # 0.1 rad: readings move by ~1 against the 1e-2 allowed
+    keys = jax.random.split(KEY, 3)
+    ref = hold.capi_batch(scene, 100.0, 20, keys, ctl, chunk=8)
+    y = hold.hold_batch(scene, 100.0, 20, keys, ctl, chunk=8, backend="warp")
+    assert y.shape == ref.shape
+    np.testing.assert_allclose(y, ref, rtol=0, atol=WARP_HOLD_ATOL)
+    assert np.abs(ref[0] - ref[1]).max() > 0.1
