@@ -35,8 +35,9 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
+from scipy.signal import lfilter
 
-from ..control import HOLD_TAU, Control, check, gauss_markov, servo_model
+from ..control import HOLD_TAU, Control, check, servo_model
 from ..scene import Scene
 from ..signals import CHANNELS, CHUNK
 from ._common import check_args, imu_columns, initial_qpos_qvel, start_state
@@ -131,22 +132,44 @@ def capi_batch(
 
 def _host_inputs(scene: Scene, model, u0, std: float, keys, k: int):
     """``inputs(start, m, last) -> (u (B, m * k, nu), last)``: each world's baseline plus its
-    perturbation, drawn as :func:`capi_batch` draws it (numpy, float64)."""
+    perturbation, :func:`sim.control.gauss_markov` for every world at once (numpy, float64): the
+    draws of all worlds in one vmapped computation (the same numbers as one call per world's key),
+    the recursion by one ``lfilter`` along time, so the inputs equal ``controlled_signals``' bit
+    for bit."""
+    phi = float(np.exp(-scene.timestep / HOLD_TAU))
+    sd = std * float(np.sqrt(-np.expm1(-2.0 * scene.timestep / HOLD_TAU)))
 
     def inputs(start, m, last):
-        b = keys.shape[0]
-        u = np.broadcast_to(u0, (b, m * k, model.nu)).copy()
-        last = [None] * b if last is None else last
-        if std:
-            for w in range(b):
-                x = gauss_markov(
-                    jax.random.fold_in(keys[w], start * k), m * k, model.nu, std, HOLD_TAU, scene.timestep, last[w]
-                )
-                last[w] = x[-1]
-                u[w] += x
-        return u, last
+        b, steps = keys.shape[0], m * k
+        u = np.broadcast_to(u0, (b, steps, model.nu)).copy()
+        if not std:
+            return u, last
+        x0, z = (np.array(a) for a in _draws(steps, model.nu)(keys, start * k))
+        if last is None:
+            x0 = std * x0
+            z[:, 0] = 0.0  # x_0 itself is the first value
+            decay = phi ** np.arange(steps, dtype=np.float64)
+        else:
+            x0 = last
+            decay = phi ** np.arange(1, steps + 1, dtype=np.float64)
+        x = lfilter([sd], [1.0, -phi], z, axis=1) + decay[None, :, None] * x0[:, None, :]
+        u += x
+        return u, x[:, -1].copy()
 
     return inputs
+
+
+@lru_cache(maxsize=16)
+def _draws(steps: int, dim: int):
+    @jax.jit
+    def draws(keys, step):
+        def one(key):
+            k0, k1 = jax.random.split(jax.random.fold_in(key, step))
+            return jax.random.normal(k0, (dim,)), jax.random.normal(k1, (steps, dim))
+
+        return jax.vmap(one)(keys)
+
+    return draws
 
 
 def warp_batch(

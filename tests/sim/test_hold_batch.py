@@ -20,8 +20,8 @@ Tolerances:
   acceleration stage) moves the readings by >= 1e-2 (the 0.02 rad perturbation at kp = 100 N m/rad).
 - MuJoCo Warp (float32) vs the C batch: ``WARP_HOLD_ATOL = 1e-2``. Float32's unit roundoff 6e-8
   puts a contact solution within ``sqrt(6e-8) = 2.4e-4`` relative of the float64 one at best (the
-  same quadratic-cost argument), 2.4e-3 m/s^2 at 10 m/s^2; 1e-2 is 4x that, over 20 samples. Not
-  yet run (no warp on the development machine): the GPU run is the first check.
+  same quadratic-cost argument), 2.4e-3 m/s^2 at 10 m/s^2; 1e-2 is 4x that, over 20 samples.
+  Passed with mujoco-warp 4.0.0 on a CPU (warp's CPU device); not yet run on a GPU.
 - The perturbation in JAX vs ``gauss_markov`` (scipy's lfilter): the same draws and recursion,
   1e-15 relative.
 """
@@ -62,11 +62,11 @@ def test_capi_hold_batch_is_controlled_signals():
     # rollout call restarts the contact solver's warm start (not part of MuJoCo's physics state), so
     # the solver reaches the same solution by another path: equal to ~1e-14 (seen), 1e-9 allowed
     # (the solver's own tolerance is 1e-8 relative; an input or state lost at a call boundary is >= 1e-3).
-    ref = hold.capi_batch(scene, 100.0, 40, keys, ctl, chunk=15)
+    ref = hold.capi_batch(scene, 100.0, 40, keys, ctl, chunk=25)  # 50 samples with the settling: two chunks
     old = hold.STEP_BYTES
     try:
         hold.STEP_BYTES = 1  # one sample per rollout call
-        blocks = hold.capi_batch(scene, 100.0, 40, keys, ctl, chunk=15, threads=1)
+        blocks = hold.capi_batch(scene, 100.0, 40, keys, ctl, chunk=25, threads=1)
     finally:
         hold.STEP_BYTES = old
     np.testing.assert_allclose(blocks, ref, rtol=0, atol=1e-9)
