@@ -18,7 +18,9 @@ runs; the first call (compilation) is reported apart, and the largest difference
 and C signals of the same worlds (float64 both; 1e-4 allowed, see tests/sim/test_hold_batch.py).
 
     python -m validation.bench_hold_batch [--batch 1,64,1024,4096] [--cpu-batch 1,64,1024] [--seconds 2] \
-        [--chunk 100] [--out results/bench_hold_batch.md]
+        [--chunk 100] [--warp 1024,4096] [--out results/bench_hold_batch.md]
+
+``--warp B,...`` adds MuJoCo Warp rows (float32; its 'max diff' is against float64, 1e-2 allowed).
 """
 
 from __future__ import annotations
@@ -89,6 +91,7 @@ def main(argv=None) -> str:
     p.add_argument("--chunk", type=int, default=100, help="samples per chunk (MJX holds a chunk's inputs)")
     p.add_argument("--repeat", type=int, default=2)
     p.add_argument("--no-mjx", action="store_true")
+    p.add_argument("--warp", default="", help="worlds B for MuJoCo Warp (float32; needs the warp extra)")
     p.add_argument("--out", default=None)
     args = p.parse_args(argv)
     scene = load_scene(MODELS / "quadruped.xml", imu_sites=["imu"], keyframe="home")
@@ -100,8 +103,9 @@ def main(argv=None) -> str:
     mjx_on = backends.available("mjx") and not args.no_mjx
     cpu_b = [int(x) for x in args.cpu_batch.split(",") if x]
     mjx_b = [int(x) for x in args.batch.split(",") if x] if mjx_on else []
+    warp_b = [int(x) for x in args.warp.split(",") if x] if backends.available("warp") else []
     rows, ref = [], {}
-    for b in sorted(set(cpu_b) | set(mjx_b)):
+    for b in sorted(set(cpu_b) | set(mjx_b) | set(warp_b)):
         keys = jax.random.split(jax.random.key(b), b)
         init = backends.random_init(scene, keys, qpos_std=0.01, qvel_std=0.05)
         if b in cpu_b:
@@ -121,6 +125,13 @@ def main(argv=None) -> str:
             )
             diff = f"{np.abs(np.asarray(y) - ref[b]).max():.1e}" if b in ref else "-"
             rows.append((b, f"MJX ({jax.default_backend()})", first, best, diff))
+        if b in warp_b:
+            first, best, y = _timed(
+                lambda keys=keys, init=init: hold.warp_batch(scene, FREQ, n, keys, ctl, init=init, chunk=args.chunk),
+                args.repeat,
+            )
+            diff = f"{np.abs(np.asarray(y) - ref[b]).max():.1e}" if b in ref else "-"
+            rows.append((b, "MuJoCo Warp (float32)", first, best, diff))
         print(rows[-1], flush=True)
     dev = jax.devices()[0]
     lines = [
@@ -129,7 +140,7 @@ def main(argv=None) -> str:
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; JAX {jax.__version__} on "
         f"{dev.platform} ({getattr(dev, 'device_kind', '')}); MuJoCo {mujoco.__version__}"
         + (f", mujoco-mjx {_mjx_version()}" if mjx_on else ", mujoco-mjx not installed")
-        + f". Chunk {args.chunk} samples. float64 throughout. Best of {args.repeat} warm runs; 'first' includes "
+        + f". Chunk {args.chunk} samples. float64 (Warp float32). Best of {args.repeat} warm runs; 'first' includes "
         "compilation. 'max diff' is MJX against the C batch on the same worlds (rad/s, m/s^2).",
         "",
         "| B | what | first [s] | warm [s] | world-steps/s | max diff |",
