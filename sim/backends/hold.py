@@ -40,7 +40,7 @@ from scipy.signal import lfilter
 from ..control import HOLD_TAU, Control, check, servo_model
 from ..scene import Scene
 from ..signals import CHANNELS, CHUNK
-from ._common import check_args, imu_columns, initial_qpos_qvel, start_state
+from . import check_args, imu_columns, initial_qpos_qvel, start_state
 
 HOLD_BACKENDS = ("capi", "mjx", "warp")
 STEP_BYTES = 1 << 28
@@ -267,7 +267,7 @@ def hold_batch(scene: Scene, freq: float, n: int, keys: jax.Array, control: Cont
     if backend == "capi":
         return capi_batch(scene, freq, n, keys, control, **kw)
     if backend in ("mjx", "warp"):
-        from ._common import available
+        from . import available
 
         if not available(backend):
             raise ImportError(f"backend {backend!r} is not installed: pip install -e '.[{backend}]'")
