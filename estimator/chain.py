@@ -363,6 +363,11 @@ def white_equivalent(kf_gm: dict, freq: float) -> float | None:
 def lag_one(x) -> float:
     """The lag-one autocorrelation of the detrended series: ``x`` minus its 1001-sample moving
     average (the slow part: bias instability, random walk), the README's diagnostic."""
+    return float(lag_one_core(x))
+
+
+def lag_one_core(x) -> Array:
+    """:func:`lag_one` as a traceable array (so that a compiled program can return it with the fit)."""
     x = jnp.asarray(x, jnp.float64)
     x = x - jnp.mean(x)
     w = min(1001, max(3, x.shape[0] // 10) | 1)
@@ -370,7 +375,7 @@ def lag_one(x) -> float:
     ma = (cs[w:] - cs[:-w]) / w  # the moving average by a prefix sum: O(N)
     r = x[w // 2 : w // 2 + ma.shape[0]] - ma
     r = r - jnp.mean(r)
-    return float(jnp.sum(r[1:] * r[:-1]) / jnp.sum(r * r))
+    return jnp.sum(r[1:] * r[:-1]) / jnp.sum(r * r)
 
 
 def output_filter_note(rho1: float, n: int) -> str | None:

@@ -79,5 +79,8 @@ def components_json(model, kf: list[dict], at_boundary) -> list[dict]:
             "units": dict(comp.kf_units),
             "at_boundary": bool(edge),
         }
-        for comp, table, edge in zip(model.components, kf, at_boundary, strict=True)
+        # an array's flags as Python bools in one transfer (iterating a JAX array runs an eager program)
+        for comp, table, edge in zip(
+            model.components, kf, at_boundary.tolist() if hasattr(at_boundary, "tolist") else at_boundary, strict=True
+        )
     ]

@@ -24,6 +24,7 @@ Global and deterministic by construction:
 
 from __future__ import annotations
 
+import math
 from functools import partial
 
 import equinox as eqx
@@ -256,9 +257,12 @@ class GMWMFit(eqx.Module):
         """The Kalman-filter table: one mapping per component (``sqrt_q``, ``tau``, ``omega``, ``Q``)."""
         return self.model.to_continuous(self.freq)
 
-    def to_dict(self) -> dict:
-        """The JSON object of ``gmwm fit --json`` (a single, unbatched fit)."""
-        comps = components_json(self.model, self.kf(), self.at_boundary)
+    def to_dict(self, kf: list[dict] | None = None) -> dict:
+        """The JSON object of ``gmwm fit --json`` (a single, unbatched fit). ``kf``: the KF table
+        (:meth:`kf`) when it was already computed, e.g. inside the compiled program that made the
+        fit (``faces.programs.fit_report``), so that a one-shot process runs no eager JAX operation."""
+        comps = components_json(self.model, self.kf() if kf is None else kf, self.at_boundary)
+        p_value = float(self.p_value)
         return {
             "model": "+".join(self.kinds),
             "freq": float(self.freq),
@@ -268,7 +272,7 @@ class GMWMFit(eqx.Module):
             "weighting": self.weighting,
             "objective": float(self.objective),
             "dof": self.dof,
-            "p_value": float(self.p_value) if bool(jnp.isfinite(self.p_value)) else None,
+            "p_value": p_value if math.isfinite(p_value) else None,
             "converged": bool(self.converged),
             "num_steps": int(self.num_steps),
             "components": comps,

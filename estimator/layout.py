@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import itertools
+import math
 
 import jax.numpy as jnp
 from jaxtyping import Array, Float
@@ -21,8 +22,9 @@ from sim.imu_models.registry import ON_CHANGE
 # Clamps on the unconstrained parameters that keep every formula finite. A GM term's
 # log(beta dt) lies in [log 1e-12, log 30]: beyond 1e12 samples of correlation time phi rounds
 # to 1 in float64, and below 1/30 sample it is white noise to 13 digits. Log-amplitudes stay in
-# the float64 exponent range.
-LOG_BETA_DT_RANGE = (float(jnp.log(1e-12)), float(jnp.log(30.0)))
+# the float64 exponent range. (math.log, not jnp.log: the same float64 values, -27.631021115928547
+# and 3.4011973816621555, without a JAX operation when the module is imported.)
+LOG_BETA_DT_RANGE = (math.log(1e-12), math.log(30.0))
 LOG_AMPLITUDE_RANGE = (-690.0, 690.0)
 
 

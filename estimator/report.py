@@ -43,10 +43,11 @@ def add_intervals(obj: dict, intervals, extra: dict) -> dict:
     return obj
 
 
-def fit_object(result, file: str = "", column=None, intervals=None, extra: dict | None = None) -> dict:
+def fit_object(result, file: str = "", column=None, intervals=None, extra: dict | None = None, kf=None) -> dict:
     """The JSON object of ``gmwm fit --json``: the fit's, the input's ``file`` and ``column``, and
-    the intervals when given (with ``extra`` in its ``"inference"`` block)."""
-    obj = result.to_dict() | {"file": file, "column": column}
+    the intervals when given (with ``extra`` in its ``"inference"`` block); ``kf``: the fit's KF
+    table when already computed (see :meth:`estimator.gmwm.GMWMFit.to_dict`)."""
+    obj = (result.to_dict() if kf is None else result.to_dict(kf=kf)) | {"file": file, "column": column}
     if intervals is not None:
         obj = add_intervals(obj, intervals, {} if extra is None else extra)
     return obj

@@ -181,7 +181,16 @@ def run(args: argparse.Namespace) -> int:
     from faces.programs import fit
 
     bar.step(f"fitting {args.model} to N = {values.shape[0]} (all {2 ** len(parse_model(args.model)) - 1} sub-models)")
-    if chain is None and args.scales is None:
+    lag_one_of = None
+    if chain is None and args.scales is None and args.ci is None:
+        # the plain fit: fit, KF table and lag-one diagnostic from one stored program (no eager JAX work)
+        from estimator.report import fit_object
+        from faces.programs import fit_report
+
+        options = dict(robust=args.robust, eff=args.eff, weighting=args.weighting, levels=args.levels)
+        result, kf, lag_one_of = fit_report(values, args.model, args.freq, **options)
+        obj = fit_object(result, str(args.file), args.column, kf=kf)
+    elif chain is None and args.scales is None:
         result, obj = fit_with_intervals(
             values,
             args.model,
@@ -202,7 +211,9 @@ def run(args: argparse.Namespace) -> int:
         result, obj = _fit_through_chain(args, values, chain)
     from estimator.chain import honest_notes, lag_one
 
-    obj = honest_notes(obj, args.freq, lag_one(values) if len(values) >= 64 else None, len(values))
+    if lag_one_of is None and len(values) >= 64:
+        lag_one_of = lag_one(values)
+    obj = honest_notes(obj, args.freq, lag_one_of, len(values))
     bar.step("output")
     text = dumps(obj)
     bar.close()

@@ -170,6 +170,89 @@ def _store(path: Path, entry) -> None:
         pass
 
 
+def preload_lapack() -> None:
+    """Load scipy's ``cython_blas`` and ``cython_lapack`` extension modules without importing
+    ``scipy.linalg`` itself.
+
+    Why: on the CPU, calling a stored (``jax.export``) program initialises jaxlib's LAPACK
+    kernels, which takes their function pointers from those two modules
+    (``import scipy.linalg.cython_blas``). That import first runs ``scipy/linalg/__init__.py``,
+    which imports all of ``scipy.linalg`` (array-API helpers, f2py, ...): about 0.3-0.45 s of CPU
+    of a one-shot ``gmwm fit``, for two modules that take 0.03 s on their own. They are loaded by
+    file under their full names, so jaxlib's import finds them in ``sys.modules``; a later
+    ``import scipy.linalg`` runs its ``__init__`` as usual and reuses them. Any failure leaves the
+    ordinary import path to jaxlib (nothing is lost but the time)."""
+    import importlib.util
+    import sys
+
+    if "scipy.linalg" in sys.modules or "scipy.linalg.cython_lapack" in sys.modules:
+        return
+    try:
+        spec = importlib.util.find_spec("scipy")
+        folder = Path(next(iter(spec.submodule_search_locations))) / "linalg"
+        loaded = {}
+        for name in ("cython_blas", "cython_lapack"):
+            (path,) = folder.glob(f"{name}.*.so")
+            full = f"scipy.linalg.{name}"
+            mspec = importlib.util.spec_from_file_location(full, path)
+            module = importlib.util.module_from_spec(mspec)
+            mspec.loader.exec_module(module)
+            loaded[full] = module
+    except Exception:  # another layout of scipy: jaxlib imports it the ordinary way
+        return
+    sys.modules.update(loaded)
+
+
+def _device_array(arr):
+    """A numpy array (or scalar) as a JAX array by ``jax.device_put``: the same values as
+    ``jnp.asarray`` without the small compiled copy program that ``jnp.asarray`` runs (one
+    fewer program to trace and load in a one-shot process)."""
+    import jax
+
+    return jax.device_put(arr)
+
+
+def fit_report(x, model: str, freq: float, **options):
+    """``(result, kf, rho1)``: :func:`fit`'s result, its KF table (``result.kf()``) and the lag-one
+    autocorrelation of the series (``estimator.chain.lag_one``; None below 64 samples), all from
+    one stored program.
+
+    Why: a one-shot ``gmwm fit`` otherwise runs about 25 small eager JAX operations after the fit
+    (the KF table, the frequency checks inside it, the lag-one diagnostic), each traced, lowered
+    and loaded from the compilation cache in the process: about 0.3-0.5 s of CPU. Inside the
+    program they are the same XLA operations on the same inputs (the same float64 values:
+    ``tests/faces/test_programs.py``). A KF value that is not finite (which the eager path would
+    report with its own error) sends the call to the eager path; so does a series that
+    :func:`fit` would not hand to a stored program.
+    """
+    import numpy as np
+
+    from estimator.chain import lag_one, lag_one_core
+    from estimator.gmwm import fit as gmwm_fit
+
+    arr = np.asarray(x)
+    good_freq = isinstance(freq, int | float) and math.isfinite(freq) and freq > 0
+    plain = not enabled() or not good_freq or arr.ndim != 1 or not np.issubdtype(arr.dtype, np.floating)
+    with_rho = arr.ndim == 1 and arr.shape[0] >= 64
+    if plain or not np.isfinite(arr).all():
+        result = fit(x, model, freq, **options)
+        return result, result.kf(), lag_one(arr) if with_rho else None
+    opts = tuple(sorted(options.items()))
+
+    def program(series, f):
+        result = gmwm_fit(series, model, f, **options)
+        return result, result.kf(), lag_one_core(series) if with_rho else None
+
+    preload_lapack()
+    result, kf, rho1 = call(
+        program, "faces.programs.fit_report", (model, opts, with_rho), _device_array(arr), _device_array(np.float64(freq))
+    )
+    kf = [{k: float(v) for k, v in row.items()} for row in kf]
+    if not all(math.isfinite(v) for row in kf for v in row.values()):
+        return result, result.kf(), None if rho1 is None else float(rho1)
+    return result, kf, None if rho1 is None else float(rho1)
+
+
 def fit(x, model: str, freq: float, **options):
     """``estimator.gmwm.fit(x, model, freq, **options)`` for a series ``x`` (numpy or JAX, 1-D),
     through :func:`call`: the same result, bit for bit, without tracing in a warm process.

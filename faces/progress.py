@@ -22,22 +22,48 @@ def close_all() -> None:
         bar.close()
 
 
+class _NoBar:
+    """The bar when none is shown (what ``tqdm(disable=True)`` does, without importing tqdm)."""
+
+    disable = True
+
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def set_description_str(self, desc: str, refresh: bool = True) -> None:
+        pass
+
+    def refresh(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _tqdm_bar(desc: str, total: int):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        desc=desc,
+        file=sys.stderr,
+        disable=False,
+        leave=False,
+        bar_format="{desc} [{n}/{total}, {elapsed}]",
+    )
+
+
 class Stages:
     """``bar = Stages("gmwm select", 3); bar.step("reading"); ...; bar.close()`` (or ``with``)."""
 
     def __init__(self, desc: str, total: int):
-        from tqdm import tqdm
-
         force = os.environ.get("GMWM_PROGRESS")
         disable = None if force is None else force in ("0", "", "off", "no")
-        self._bar = tqdm(
-            total=total,
-            desc=desc,
-            file=sys.stderr,
-            disable=disable,
-            leave=False,
-            bar_format="{desc} [{n}/{total}, {elapsed}]",
-        )
+        if disable is None:  # tqdm's rule for disable=None: no bar unless stderr is a terminal
+            disable = not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty())
+        # No bar: tqdm is not even imported (its import and its multiprocessing lock cost a
+        # one-shot command about 0.05 s of CPU for nothing).
+        self._bar = _NoBar() if disable else _tqdm_bar(desc, total)
         self._desc = desc
         self._started = False
         self._stop = threading.Event()
