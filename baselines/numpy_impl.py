@@ -50,3 +50,9 @@ def oadev_octaves(x, levels: int):
 
     taus = 2.0 ** np.arange(1, levels + 1)
     return allantools.oadev(np.asarray(x), rate=1.0, data_type="freq", taus=taus)
+
+
+def stream_sum(x) -> float:
+    """``sum(x)`` by numpy: one streaming read of the array, the memory-bandwidth floor of any
+    estimator that must look at every sample (validation/bench_wv.py)."""
+    return float(np.sum(x))
