@@ -46,10 +46,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+FAST_EXIT = ("fit", "wv", "select")
+"""One-shot subcommands whose process ends by ``os._exit`` once its output is flushed (see :func:`main`)."""
+
+
 def main(argv: list[str] | None = None) -> int:
+    """``gmwm ARGS``: the exit code. Called as the program (``argv`` None: ``gmwm`` or ``python -m
+    faces.cli``), a one-shot ``fit``/``wv``/``select`` ends its process by ``os._exit`` after
+    flushing stdout and stderr. Why: the ordinary exit tears down the XLA client and finalises
+    jax's module graph, about 0.45 s of CPU, a quarter of a warm ``gmwm fit`` at 1e6 samples
+    (validation/bench_cli.py). Nothing is lost: every file the command writes is written and
+    closed atomically before it returns (``sim.files``), JAX's compilation cache and the program
+    store write when they compile, and the bars are closed. Called with ``argv`` (tests, other
+    Python code), ``main`` returns as usual."""
     from faces.errors import run_guarded
 
+    as_program = argv is None
     argv = sys.argv[1:] if argv is None else list(argv)
+    command = []
 
     def work() -> int:
         from faces.checks import precheck
@@ -59,11 +73,22 @@ def main(argv: list[str] | None = None) -> int:
         if not getattr(args, "func", None):
             parser.print_help()
             return 0
+        command.append(args.command)
         precheck(args, argv)  # every check that needs no JAX work, before the work
         return int(args.func(args) or 0)
 
     # one boundary: expected failures are one line and exit 2, Ctrl-C 130, SIGTERM 143 (faces/errors.py)
-    return run_guarded(work)
+    code = run_guarded(work)
+    if as_program and command and command[0] in FAST_EXIT:
+        import os
+
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # a closed pipe (``| head``): nothing more can be said there
+                pass
+        os._exit(code)
+    return code
 
 
 if __name__ == "__main__":

@@ -96,8 +96,9 @@ def main(argv=None) -> str:
             line += f"AllanTools {t_at:.4g} s, i.e. ours is {t_at / t_cls:.2f}x faster (aim 5x); "
         line += (
             f"the streaming floor (the faster single read of x, {floor * 1e3:.1f} ms = {8 * n / floor / 1e9:.1f} GB/s) "
-            f"is {t_cls / floor:.1f}x below ours (aim: within 2x); ours reads and writes about "
-            f"{4 * levels} arrays of N float64 ({levels} levels, 4 passes each)."
+            f"is {t_cls / floor:.1f}x below ours (aim: within 2x); ours makes about "
+            f"{6 * levels} passes over arrays of N float64 ({levels} levels; per level a dilated reduce-window, a "
+            "masked square written out, and the YNNPACK sum that reads it)."
         )
         summary.append(line)
         if args.baselines and n == max(args.sizes):
