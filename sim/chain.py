@@ -36,6 +36,7 @@ the seed's QN process (which is the quantization of an integrated output).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -44,6 +45,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from .chain_draw import block_noise, usable
 from .imu_models import x64  # noqa: F401  (float64 before any array is made)
 
 FILTERS = ("none", "boxcar", "bartlett", "butterworth")
@@ -295,8 +297,36 @@ def apply_chain(chain: Chain, x_int: jax.Array, n: int, d: int, signal=None) -> 
     return y, clipped
 
 
+def finish(v: jax.Array, signal, lsb, rng) -> tuple[jax.Array, jax.Array]:
+    """Add the true ``signal``, saturate at ``rng`` and round to ``lsb`` (each skipped when None)."""
+    y = v if signal is None else v + signal
+    clipped = jnp.zeros((), jnp.int64)
+    if rng is not None:
+        clipped = jnp.sum(jnp.abs(y) > rng)
+        y = jnp.clip(y, -rng, rng)
+    if lsb is not None:
+        y = lsb * jnp.round(y / lsb)
+    return y, clipped
+
+
 @eqx.filter_jit
-def _draw_channel(model, chain: Chain, key, n: int, d: int, signal):
+def _draw_channel(model, chain: Chain, key, n: int, d: int, signal, lsb=None, rng=None):
+    """One channel through its chain. ``lsb`` and ``rng`` are traced (not part of the static
+    ``chain``), so that channels that differ only in them (gyro and accelerometer) share one compile.
+    An FIR chain of known kinds is drawn block by block from its exact law (:mod:`sim.chain_draw`),
+    any other sample by sample at the internal rate."""
+    if usable(model, chain, d):
+        v = block_noise(model, chain.impulse(), d, n, key)
+        return finish(v, signal, lsb, rng)
+    n_int = internal_samples(chain, n, d)
+    x = model.simulate(key, n_int) if model is not None else jnp.zeros(n_int)
+    v, _ = apply_chain(dataclasses.replace(chain, lsb=None, range=None), x, n, d)
+    return finish(v, signal, lsb, rng)
+
+
+def draw_channel_literal(model, chain: Chain, key, n: int, d: int, signal=None):
+    """The sample-by-sample path (noise at the internal rate, then :func:`apply_chain`): the
+    reference that the block path of :mod:`sim.chain_draw` reproduces in law."""
     n_int = internal_samples(chain, n, d)
     x = model.simulate(key, n_int) if model is not None else jnp.zeros(n_int)
     return apply_chain(chain, x, n, d, signal)
@@ -326,7 +356,9 @@ def draw_chain(spec, freq: float, n: int, key, *, imu: int = 0, signal=None):
             continue
         d = ch.chain.decimation(freq)
         model = ch.noise_model(ch.chain.internal_freq)
-        out, k = _draw_channel(model, ch.chain, jax.random.fold_in(base, c), int(n), d, s_c)
+        bare = dataclasses.replace(ch.chain, lsb=None, range=None)
+        lsb, rng = (None if v is None else jnp.asarray(v, jnp.float64) for v in (ch.chain.lsb, ch.chain.range))
+        out, k = _draw_channel(model, bare, jax.random.fold_in(base, c), int(n), d, s_c, lsb, rng)
         rows.append(out)
         clipped.append(int(k))
     return jnp.stack(rows), clipped
