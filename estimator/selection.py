@@ -354,11 +354,20 @@ def select(
     n_starts: int = 4,
     max_steps: int = 64,
     rtol: float = 1e-8,
+    chain=None,
+    scales=None,
 ) -> Selection:
     """Rank ``candidates`` (model strings; default every subset of {WN, QN, RW, DR, up to
     ``max_gm`` GM}) fitted to a series (or its wavelet variance) by the WIC; see the module
     docstring. ``criterion="bootstrap"`` estimates the optimism from ``b`` parametric-bootstrap
-    replications of the union (seeded by ``key``: the result is reproducible)."""
+    replications of the union (seeded by ``key``: the result is reproducible).
+
+    ``chain`` (as in :func:`estimator.fit`: a ``sim.chain.Chain``, a chain block of an IMU spec or
+    truth.json, or a ``ChainOperator``) takes every candidate's theoretical WV, weighting and
+    intervals through the declared signal chain (:mod:`estimator.chain`), and ``scales``
+    (``"JMIN:JMAX"`` or a pair) ranks on the levels JMIN..JMAX only. A GM faster than two sampling
+    intervals is still white noise in disguise and ranked after every other candidate. The
+    bootstrap criterion is not available with either (its replications are drawn without the chain)."""
     check_freq(freq)
     if criterion not in CRITERIA:
         raise ValueError(f"criterion must be one of {CRITERIA}, got {criterion!r}")
@@ -377,6 +386,17 @@ def select(
         wv = wavelet_variance(x, robust=robust, eff=eff, levels=levels)
     union = union_of(cands)
     layout = layout_of(union)
+    if chain is not None or scales is not None:
+        if criterion == "bootstrap":
+            raise ValueError(
+                "criterion 'bootstrap' is not available with a chain or a scale range (its replications are "
+                "simulated without the chain): use criterion 'asymptotic'"
+            )
+        from .chain import chain_layout, parse_scales, slice_wv
+
+        jmin, jmax = (1, wv.levels) if scales is None else parse_scales(scales, wv.levels)
+        wv = slice_wv(wv, jmin, jmax)
+        layout = chain_layout(union, float(freq), chain, jmin)
     if layout.n_params > wv.levels:
         raise ValueError(
             f"the union of the candidates, {'+'.join(union)}, has {layout.n_params} parameters but the wavelet "

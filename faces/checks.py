@@ -383,3 +383,20 @@ def check_values(path, column, values: list[float]) -> None:
             f"{path}: column {column!r} is constant (every value is {lo!r}): its wavelet variance is "
             "zero at every scale, so there is no noise to model"
         )
+
+
+def check_chain_range(op, values, column) -> None:
+    """A declared chain whose full-scale range is below the recording's own scale (its largest
+    absolute value) cannot be the chain the data came through: an error naming both."""
+    chain = getattr(op, "chain", None)
+    if chain is None or chain.range is None or len(values) == 0:
+        return
+    import numpy as np
+
+    top = float(np.max(np.abs(values)))
+    if top > chain.range * (1.0 + 1e-9):
+        raise ValueError(
+            f"--chain: the chain's range {chain.range:g} is below the signal's scale: "
+            f"{'column ' + repr(column) if column is not None else 'the data'} reach "
+            f"max|value| = {top:g} (a recording through this chain stays within +/- {chain.range:g})"
+        )

@@ -158,6 +158,10 @@ def run(args: argparse.Namespace) -> int:
     bar = Stages("gmwm fit", 3 + (args.ci is not None))
     bar.step(f"reading {args.file}")
     values = read_input_array(args)
+    if chain is not None:
+        from faces.checks import check_chain_range
+
+        check_chain_range(chain, values, args.column)
 
     enable_compile_cache()
     from estimator.report import fit_with_intervals

@@ -31,6 +31,19 @@ def add_parser(sub) -> None:
     p.add_argument("--eff", type=float, default=0.6, help="Gaussian efficiency of the robust estimator")
     p.add_argument("--weighting", default="diag", choices=["diag", "full"])
     p.add_argument("--levels", type=int, default=None, help="number of scales J (default floor(log2 N) - 1)")
+    p.add_argument(
+        "--chain",
+        default=None,
+        metavar="SPEC",
+        help="rank every candidate through the signal chain of the --column channel, from an IMU spec file, a "
+        "library grade or a dataset's truth.json (its filter and decimation; see sim/chain.py)",
+    )
+    p.add_argument(
+        "--scales",
+        default=None,
+        metavar="JMIN:JMAX",
+        help="rank on the levels JMIN..JMAX only (e.g. 3:18: drop the scales an output filter shapes)",
+    )
     p.add_argument("--top", type=int, default=5, help="print the KF tables of the best TOP models (default 5)")
     p.add_argument("--unit", default="◇", help="the signal's unit in the KF tables, e.g. rad/s (default ◇)")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object")
@@ -72,11 +85,25 @@ def run(args: argparse.Namespace) -> int:
         from estimator.selection import parse_candidates
 
         cands = ["+".join(k) for k in parse_candidates(args.candidates)]  # bad terms fail before the file is read
+    chain = None
+    if args.chain is not None or args.scales is not None:
+        from estimator.chain import as_operator, load_chain, parse_scales
+
+        if args.criterion == "bootstrap":
+            raise ValueError("--criterion bootstrap is not available with --chain or --scales (use asymptotic)")
+        if args.scales is not None:
+            parse_scales(args.scales, 10**6)  # the syntax now; the levels once the file's length is known
+        if args.chain is not None:
+            chain = as_operator(load_chain(args.chain, args.column), args.freq)  # checked before the file is read
     from faces.progress import Stages
 
     bar = Stages("gmwm select", 3)
     bar.step(f"reading {args.file}")
     values = read_input_array(args)  # float64 numpy: one copy into JAX, no Python list
+    if chain is not None:
+        from faces.checks import check_chain_range
+
+        check_chain_range(chain, values, args.column)
 
     enable_compile_cache()
     import jax.numpy as jnp
@@ -97,8 +124,17 @@ def run(args: argparse.Namespace) -> int:
         eff=args.eff,
         weighting=args.weighting,
         levels=args.levels,
+        chain=chain,
+        scales=args.scales,
     )
     obj = sel.to_dict() | {"file": str(args.file), "column": args.column}
+    if args.scales is not None or chain is not None:
+        from estimator.chain import parse_scales
+
+        j0 = 1 if args.scales is None else parse_scales(args.scales, 10**6)[0]
+        obj["scales"] = [j0, j0 + sel.levels - 1]
+    if chain is not None:
+        obj["chain"] = chain.describe() | {"spec": str(args.chain)}
     from estimator.chain import lag_one, output_filter_note
 
     note = output_filter_note(lag_one(values), len(values)) if len(values) >= 64 else None
