@@ -74,16 +74,37 @@ def run_fit(
     file: str = "",
     column: str | None = None,
     progress: Callable[[str], None] = lambda s: None,
+    chain=None,
+    scales: str | None = None,
+    chain_spec: str | None = None,
 ):
     """The GMWM fit and its JSON object (``gmwm fit --json``'s, with intervals when ``ci``):
-    :func:`estimator.report.fit_with_intervals`. ``progress`` hears each stage, so that the page can
-    say where a long fit is."""
+    :func:`estimator.report.fit_with_intervals`; with a ``chain`` (from :func:`resolve_chain`) and/or
+    ``scales`` ("JMIN:JMAX"), :func:`estimator.report.fit_through_chain`, as ``gmwm fit --chain
+    --scales``. ``progress`` hears each stage, so that the page can say where a long fit is."""
     if not (freq and freq > 0 and math.isfinite(freq)):
         raise ValueError(f"the sampling frequency must be a finite number of Hz > 0, got {freq!r}")
     from sim.imu_models import parse_model
 
     parse_model(model)
     progress("compiling and fitting (the first fit of a model compiles for 15-60 s; later ones reuse the cache)")
+    if chain is not None or scales:
+        result, obj = report.fit_through_chain(
+            values,
+            model,
+            freq,
+            chain=chain,
+            scales=scales or None,
+            spec=chain_spec,
+            ci=ci,
+            robust=robust,
+            eff=eff,
+            weighting=weighting,
+            file=file,
+            column=column,
+        )
+        progress("plotting")
+        return result, obj
     result, obj = report.fit_with_intervals(
         values,
         model,
@@ -206,3 +227,47 @@ def kalibr_yaml(fits: dict[str, dict], freq: float | None) -> str:
     lines.append("rostopic: /imu0")
     lines.append(f"update_rate: {num(freq)}  # [Hz]")
     return "\n".join(lines) + "\n"
+
+
+NO_CHAIN = "none"
+TRUTH_CHAIN = "truth.json of this dataset"
+
+
+def chain_choices(folder=None) -> dict[str, str]:
+    """The app's chain choice: none, each library grade that declares a chain, and the dataset's own
+    ``truth.json`` when the data come from a dataset folder whose truth records a chain."""
+    import json
+    from pathlib import Path
+
+    from sim.imu_spec import CHANNELS, library_grades, load_spec
+
+    out = {NO_CHAIN: "none (the processes as sampled)"}
+    for name in library_grades():
+        spec = load_spec(name)
+        if any(spec.channel(c).chain is not None for c in CHANNELS):
+            out[name] = f"library grade {name}"
+    if folder is not None and (Path(folder) / "truth.json").is_file():
+        try:
+            channels = json.loads((Path(folder) / "truth.json").read_text()).get("channels", {})
+        except (OSError, ValueError):
+            channels = {}
+        if any(isinstance(v, dict) and "chain" in v for v in channels.values()):
+            out[str(Path(folder) / "truth.json")] = TRUTH_CHAIN
+    return out
+
+
+def resolve_chain(choice: str | None, column: str | None, freq: float, scales: str | None = None, ci=None):
+    """The checked chain operator (or None) and scale range of the app's fit, before any work:
+    the same checks and messages as ``gmwm fit --chain --scales`` (a decimation that does not divide,
+    a channel without a chain, a malformed range, the bootstrap refused)."""
+    from estimator.chain import as_operator, load_chain, parse_scales
+
+    scales = (scales or "").strip() or None
+    chain = None
+    if choice and choice != NO_CHAIN:
+        chain = as_operator(load_chain(choice, column), freq)
+    if scales is not None:
+        parse_scales(scales, 10**6)
+    if (chain is not None or scales is not None) and ci == "bootstrap":
+        raise ValueError("bootstrap intervals are not available with a chain or a scale range: choose asymptotic")
+    return chain, scales

@@ -108,6 +108,8 @@ def build_ui():
             {"none": "none", "asymptotic": "asymptotic (delta method)", "bootstrap": "parametric bootstrap"},
         ),
         ui.panel_conditional("input.ci === 'bootstrap'", ui.input_numeric("B", "Bootstrap replications", 100, min=2)),
+        ui.input_select("chain", "Signal chain (filter + decimation)", results.chain_choices()),
+        ui.input_text("scales", "Scales JMIN:JMAX (blank: all)", ""),
         ui.input_select(
             "sensor",
             "Sensor (for imu.yaml)",
@@ -330,7 +332,18 @@ def server(input, output, session):
 
     # ---- fitting ---------------------------------------------------------------------------------------------
 
-    def _fit_worker(vals, model, freq, robust, weighting, ci, B, file, column, unit, sensor):
+    @reactive.effect
+    def _chain_choices():
+        src, _ = source()
+        folder = None if src is None else src.path.parent
+        with reactive.isolate():
+            keep = input.chain()
+        choices = results.chain_choices(folder)
+        ui.update_select("chain", choices=choices, selected=keep if keep in choices else results.NO_CHAIN)
+
+    def _fit_worker(
+        vals, model, freq, robust, weighting, ci, B, file, column, unit, sensor, chain=None, scales=None, spec=None
+    ):
         from faces.plots import plot_fit
 
         progress.update(stage="starting", t0=time.monotonic())
@@ -342,7 +355,19 @@ def server(input, output, session):
             progress["stage"] = s
 
         result, obj = results.run_fit(
-            vals, model, freq, robust=robust, weighting=weighting, ci=ci, B=B, file=file, column=column, progress=stage
+            vals,
+            model,
+            freq,
+            robust=robust,
+            weighting=weighting,
+            ci=ci,
+            B=B,
+            file=file,
+            column=column,
+            progress=stage,
+            chain=chain,
+            scales=scales,
+            chain_spec=spec,
         )
         png = _plot_png(lambda p: plot_fit(result, p, title=f"{column}: {obj['model']}"))
         return obj, png, unit, sensor
@@ -373,6 +398,7 @@ def server(input, output, session):
             B = int(input.B() or 100)
             if ci == "bootstrap" and B < 2:
                 raise ValueError("the bootstrap needs at least 2 replications")
+            chain, scales = results.resolve_chain(input.chain(), input.column(), float(freq), input.scales(), ci)
         except Exception as err:  # noqa: BLE001
             fit_error.set(_error_text(err))
             return
@@ -390,6 +416,9 @@ def server(input, output, session):
             input.column(),
             input.unit(),
             sensor,
+            chain,
+            scales,
+            input.chain(),
         )
 
     @reactive.effect

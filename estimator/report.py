@@ -267,3 +267,54 @@ def ranked_model_line(r: dict) -> str:
         f"#{r['rank']} {r['model']}: WIC {r['wic']:.3f}, objective {r['objective']:.3f}, "
         f"p-value {p_value_text(r['p_value'])}"
     )
+
+
+def fit_through_chain(
+    values,
+    model: str,
+    freq: float,
+    *,
+    chain=None,
+    scales=None,
+    spec: str | None = None,
+    ci: str | None = None,
+    robust: bool = False,
+    eff: float = 0.6,
+    weighting: str = "diag",
+    levels: int | None = None,
+    file: str = "",
+    column=None,
+):
+    """``(result, obj)`` of a fit through a declared signal chain and/or over the levels ``scales``
+    (:mod:`estimator.chain`), shared by ``gmwm fit --chain`` and the app: the object of
+    :func:`fit_object` plus ``scales`` (the levels fitted), ``chain`` (the operator's description and
+    the ``spec`` it came from) and asymptotic intervals through the chain when ``ci``. The bootstrap
+    is refused: its replications would be drawn without the chain."""
+    import jax.numpy as jnp
+
+    from .chain import chain_layout
+    from .gmwm import fit
+    from .inference import asymptotic_intervals
+
+    if ci not in (None, "asymptotic"):
+        raise ValueError(f"intervals {ci!r} are not available with a chain or a scale range: use asymptotic")
+    result = fit(
+        jnp.asarray(values),
+        model,
+        freq,
+        robust=robust,
+        eff=eff,
+        weighting=weighting,
+        levels=levels,
+        chain=chain,
+        scales=scales,
+    )
+    obj = result.to_dict() | {"file": file, "column": column}
+    j0 = int(round(float(jnp.log2(result.wv.scales[0]))))
+    obj["scales"] = [j0, j0 + result.wv.levels - 1]
+    if chain is not None:
+        obj["chain"] = chain.describe() | {"spec": str(spec)}
+    if ci == "asymptotic":
+        layout = chain_layout(model, freq, chain, obj["scales"][0])
+        obj = add_intervals(obj, asymptotic_intervals(result, layout=layout), {})
+    return result, obj

@@ -226,36 +226,25 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _fit_through_chain(args, values, chain):
-    """The fit through a declared signal chain and/or over the levels ``--scales`` (estimator.chain),
-    with its asymptotic intervals when asked: ``(result, obj)``."""
-    import jax.numpy as jnp
+    """The fit through a declared signal chain and/or over the levels ``--scales``
+    (:func:`estimator.report.fit_through_chain`), with its asymptotic intervals when asked."""
+    from estimator.report import fit_through_chain
 
-    from estimator.gmwm import fit
-    from estimator.report import add_intervals as add
-
-    result = fit(
-        jnp.asarray(values),
+    return fit_through_chain(
+        values,
         args.model,
         args.freq,
+        chain=chain,
+        scales=args.scales,
+        spec=args.chain,
+        ci=args.ci,
         robust=args.robust,
         eff=args.eff,
         weighting=args.weighting,
         levels=args.levels,
-        chain=chain,
-        scales=args.scales,
+        file=str(args.file),
+        column=args.column,
     )
-    obj = result.to_dict() | {"file": str(args.file), "column": args.column}
-    j0 = int(round(float(jnp.log2(result.wv.scales[0]))))
-    obj["scales"] = [j0, j0 + result.wv.levels - 1]
-    if chain is not None:
-        obj["chain"] = chain.describe() | {"spec": str(args.chain)}
-    if args.ci == "asymptotic":
-        from estimator.chain import chain_layout
-        from estimator.inference import asymptotic_intervals
-
-        layout = chain_layout(args.model, args.freq, chain, obj["scales"][0])
-        obj = add(obj, asymptotic_intervals(result, layout=layout), {})
-    return result, obj
 
 
 def _run_mle(args, values, start) -> int:
