@@ -141,6 +141,22 @@ def agreement_scales(ns: tuple[int, ...], sizes: tuple[int, ...]) -> Array:
     )
 
 
+def agreement_covariance(layout: Layout, u, wvs) -> Array:
+    """The block-diagonal ``V(theta_hat) = diag(V_1(theta_hat), ..., V_R(theta_hat))``: each run's model
+    covariance of its WV at the joint fit (:func:`estimator.inference.model_covariance`), the law the
+    agreement test refers the residuals to.
+
+    Why not the weighting's ``V`` (the pilot's): the pilot is a grid point fitted under the
+    chi-square weights ``eta / (2 nu_hat^2)``, which favour the scales where nu_hat fell low, so its
+    RW amplitude is biased low and its variances at the RW-dominated scales were 24% below
+    ``V(theta_hat)`` (WN+RW, N = 2^18). The residuals were then divided by too small a variance:
+    the test rejected 13% of agreeing sets at 5%. With ``V(theta_hat)`` it holds its size
+    (``validation/agreement_calibration.py``, results/replicates_agreement.md). The weighting itself is
+    unchanged (a fixed function of the data, as for a single fit)."""
+    mask = jnp.ones(layout.n_components)
+    return jax.scipy.linalg.block_diag(*[model_covariance(layout, u, mask, wv.nu2, wv.n, wv.eff) for wv in wvs])
+
+
 def agreement(jac, resid, whiten, cov, sizes: tuple[int, ...], keep):
     """``(Q_r, p_r, h_r)`` per run, ``(Q_S, p, h)`` of their sum, and ``z`` per stacked scale (see
     the module docstring), the statistics on the scales ``keep`` only.
@@ -326,7 +342,8 @@ def _finish(core, whiten, cov, wvs, layout: Layout, freq, weighting: str) -> Joi
     jac = jax.jacfwd(lambda v: jnp.sum(layout.component_wv(v, tau), axis=0))(u)
     p_value, h = gof_p_value(core.objective[-1], jac, whiten, cov)
     keep = agreement_scales(tuple(wv.n for wv in wvs), sizes)
-    q_r, p_r, h_r, q_s, p_s, h_s, z, p_sum = agreement(jac, nu_hat - total, whiten, cov, sizes, keep)
+    cov_fit = agreement_covariance(layout, u, wvs)
+    q_r, p_r, h_r, q_s, p_s, h_s, z, p_sum = agreement(jac, nu_hat - total, whiten, cov_fit, sizes, keep)
     return JointFit(
         model=NoiseModel(layout.components(u)),
         wvs=tuple(wvs),

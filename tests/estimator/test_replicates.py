@@ -142,3 +142,53 @@ def test_joint_bootstrap_matches_the_sandwich():
     assert float(jnp.mean(boot.converged)) > 0.95
     assert boot.run_p_value.shape == (3,) and boot.run_objective.shape == (b, 3)
     assert np.all((np.asarray(boot.run_p_value) >= 1 / (b + 1)) & (np.asarray(boot.run_p_value) <= 1.0))
+
+
+def test_agreement_uses_the_covariance_at_the_joint_fit(joint):
+    """Brute force in numpy: each run's p_r is Satterthwaite's g chi2(h) law of Q_r = |W d|^2 on the
+    scales with eta >= 8, with Cov(d) = K V K^T, K = I - G (W G)^+ W and V = V(theta_hat) (the model
+    covariance at the joint fit, not the weighting's pilot V: see agreement_covariance)."""
+    from scipy.linalg import block_diag
+    from scipy.special import gammaincc
+
+    from estimator.covariance import model_wv_covariance
+
+    _, res = joint
+    taus = [2.0 ** np.arange(1, w.levels + 1) for w in res.wvs]
+    tau = np.concatenate(taus)
+    v_fit = block_diag(*[np.asarray(model_wv_covariance(res.model.difference_spectrum, w.n, w.levels)) for w in res.wvs])
+    v_fit += np.diag((1e-7 * np.concatenate([np.asarray(w.nu2) for w in res.wvs])) ** 2)
+    # the pilot's V differs from V(theta_hat): otherwise this test could not tell them apart
+    assert np.max(np.abs(np.diag(v_fit) / np.diag(np.asarray(res.cov)) - 1.0)) > 1e-3
+    eps = 1e-6
+    u = np.asarray(res.u)
+    from estimator.layout import layout_of
+
+    layout = layout_of(res.kinds)
+    g = np.stack(
+        [
+            (
+                np.asarray(jnp.sum(layout.component_wv(u + eps * e, tau), axis=0))
+                - np.asarray(jnp.sum(layout.component_wv(u - eps * e, tau), axis=0))
+            )
+            / (2 * eps)
+            for e in np.eye(u.size)
+        ],
+        axis=1,
+    )
+    w = np.asarray(res.whiten)
+    k = np.eye(tau.size) - g @ np.linalg.pinv(w @ g) @ w
+    b = w @ k @ v_fit @ k.T @ w.T
+    nu_hat = np.concatenate([np.asarray(x.nu2) for x in res.wvs])
+    r = w @ (nu_hat - np.asarray(res.theoretical_wv))
+    start = 0
+    for i, wv in enumerate(res.wvs):
+        idx = np.arange(start, start + wv.levels)[(wv.n - taus[i] + 1) / taus[i] >= 8]
+        start += wv.levels
+        q = np.sum(r[idx] ** 2)
+        bb = b[np.ix_(idx, idx)]
+        mean, var = np.trace(bb), 2 * np.sum(bb * bb)
+        p = gammaincc(mean**2 / var, q * mean / var)
+        np.testing.assert_allclose(res.run_objective[i], q, rtol=1e-9)
+        np.testing.assert_allclose(res.run_p_value[i], p, rtol=1e-5)
+    np.testing.assert_allclose(res.agreement_p_value, min(1.0, 3 * float(np.min(res.run_p_value))), rtol=1e-12)
