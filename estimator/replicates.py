@@ -29,12 +29,12 @@ block-diagonal, so ``Q_r = d_r^T Omega_r d_r`` with ``d_r = nu_hat_r - nu_r(thet
 and is referred to Satterthwaite's ``g_r chi-square(h_r)``: a run whose WV departs from the
 pooled model more than noise explains gets a small ``p_r``. The joint test is Bonferroni's over
 the runs, ``p = min(1, R min_r p_r)``: it holds its level whenever the per-run laws do, and keeps
-the power of the one run that departs. Measured, the per-run laws do not hold in the tail at large N
-(see ``ETA_MIN``: size 14% at 5% for N = 2^18): treat a joint p-value near the level as
-inconclusive, or calibrate it with :func:`joint_bootstrap`.
+the power of the one run that departs. ``V`` here is ``V(theta_hat)``, each run's model covariance at
+the joint fit (:func:`agreement_covariance`), not the weighting's pilot V: measured at N = 2^18 the
+test then holds its size (5.4% at 5%, see ``ETA_MIN``), where the pilot's V gave 13%.
+:func:`joint_bootstrap` calibrates the same statistics by simulation instead.
 (The sum ``Q_S = sum_r Q_r``, with the same law from the
-whole of ``B``, the runs being correlated through the common fit, is reported too; at N = 2^18 its
-Gaussian law proved anti-conservative, see ``ETA_MIN``.) All use the scales with
+whole of ``B``, the runs being correlated through the common fit, is reported too.) All use the scales with
 ``eta_j >= ETA_MIN`` only; the goodness of fit ``p_value`` uses all, as a single fit's.
 :func:`joint_bootstrap` calibrates ``Q_S`` and the ``Q_r`` by simulation instead. Per scale, ``d = K e`` with
 ``K = I - G (W G)^+ W``, and ``z_{r,j} = d_{r,j} / sd(d_{r,j})`` (``Cov(d) = K V K^T``) names the
@@ -79,12 +79,11 @@ N_WORST = 3
 """How many scales ``worst_scales`` names per run."""
 ETA_MIN = 8.0
 """The agreement statistic uses the scales with ``eta_j = M_j / 2^j >= ETA_MIN`` only (by default all
-but the 3 largest of each run). At the largest scales nu_hat is a chi-square on 1-7 degrees of
-freedom, far from the Gaussian of the linearisation. Measured at N = 2^18, R = 3 (WN+RW, B = 200 agreeing
-sets of runs, 5% level): the Satterthwaite test of the sum on all scales rejected 19.5%, on these scales 14.0%;
-one run's p_r on these scales rejected 7.0%, but its lower tail is heavier still: Bonferroni's joint test
-(p_r < 1.67%) rejected 14.0% too. The asymptotic p-values are therefore anti-conservative at large N; the
-calibrated alternative is :func:`joint_bootstrap`'s ``agreement_p_value`` (results/replicates_agreement.md)."""
+but the 3 largest of each run, where nu_hat is a chi-square on 1-7 degrees of freedom, far from the
+Gaussian of the linearisation). Measured at N = 2^18, R = 3 (WN+RW, 800 agreeing sets, 5% level, the
+residuals referred to ``V(theta_hat)``, :func:`agreement_covariance`): Bonferroni's joint test rejected
+5.4% (MC SE 0.8%) with ETA_MIN = 8, 7.9% with all scales (ETA_MIN = 1). With the pilot's V instead it
+rejected 13% (results/replicates_agreement.md)."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -218,8 +217,9 @@ class JointFit(eqx.Module):
         agreement_p_value: the agreement test's p-value, ``min(1, R min_r p_r)`` (Bonferroni over the
             runs; the joint p-value of ``gmwm fit FILES``).
         agreement_objective, agreement_effective_dof, agreement_sum_p_value: ``Q_S = sum_r Q_r``, its
-            h and its Satterthwaite p-value (anti-conservative at large N: see ``ETA_MIN``).
-        cov, whiten: the block-diagonal V (the weighting's) and W.
+            h and its Satterthwaite p-value.
+        cov, whiten: the block-diagonal V (the weighting's, at the pilot) and W; the agreement test uses
+            :func:`agreement_covariance` (V at the joint fit) instead.
     """
 
     model: NoiseModel
@@ -327,6 +327,7 @@ class JointFit(eqx.Module):
                 "objective": float(self.agreement_objective),
                 "effective_dof": float(self.agreement_effective_dof),
                 "eta_min": ETA_MIN,
+                "covariance": "model covariance at the joint fit",
             },
             "replicates": reps,
         }

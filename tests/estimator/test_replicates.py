@@ -113,7 +113,7 @@ def test_agreement_null_is_calibrated():
     """Monte Carlo: B = 200 sets of 3 runs (N = 2^12) from one model. Each run's p_r and the
     Satterthwaite p of the sum are uniform: KS distance below its 1% critical value 1.63 / sqrt(B);
     the Bonferroni joint test (whose p has an atom at 1: no KS) rejects 5% within 3 MC SE
-    (sqrt(0.05 0.95 / 200) = 0.0154). At N = 2^18 the same checks fail (results/replicates_agreement.md)."""
+    (sqrt(0.05 0.95 / 200) = 0.0154). N = 2^18: results/replicates_agreement.md (5.4%, B = 800)."""
     from validation.study_replicates import ks_distance, simulate_pvalues
 
     b = 200
