@@ -38,6 +38,9 @@ from validation.files import emit
 MODEL = ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-3, "tau": 2.0}, {"sqrt_q": 1e-3}], 100.0)
 """The model of :mod:`validation.bench_replicates`: sqrt_q in ◇/√s (WN), ◇/√s with tau = 2 s (GM),
 ◇/s/√s (RW), at 100 Hz."""
+MODELS = {"WN+GM+RW": MODEL, "WN+RW": ("WN+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 1e-4}], 100.0)}
+"""``--model``: the default, or WN+RW (sqrt_q 1e-3 ◇/√s and 1e-4 ◇/s/√s: WN and RW cross near 17 s,
+so the RW is set by the scales a replicate of 2^14 samples reaches; quick to compile)."""
 
 
 def _kf(layout, u, freq):
@@ -83,9 +86,10 @@ def main(argv=None) -> str:
     ap.add_argument("--r", type=int, default=3, help="replicates per set")
     ap.add_argument("--b", type=int, default=200, help="Monte Carlo sets")
     ap.add_argument("--seed", type=int, default=16)
+    ap.add_argument("--model", default="WN+GM+RW", choices=sorted(MODELS))
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    spec, kf, freq = MODEL
+    spec, kf, freq = MODELS[args.model]
     model = NoiseModel.from_continuous(spec, kf, freq)
     layout = layout_of(spec)
     truth = jnp.asarray([float(kf[i][name]) for i, name in link_names(layout)[1]])
@@ -98,7 +102,8 @@ def main(argv=None) -> str:
     lines = [
         "# Replicates: recovery of the KF parameters, joint fit against single runs and one long recording",
         "",
-        f"`python -m validation.study_replicates_rmse --n {args.n} --r {args.r} --b {args.b} --seed {args.seed}` "
+        f"`python -m validation.study_replicates_rmse --model {args.model} --n {args.n} --r {args.r} --b {args.b} "
+        f"--seed {args.seed}` "
         f"({elapsed:.0f} s on a CPU shared with other jobs: an upper bound). Model {spec} at {freq:g} Hz, KF "
         f"{kf}; B = {args.b} sets of {args.r} runs of N = {args.n} samples, and one recording of {args.r} N "
         "samples per set. Entries: relative bias mean(k_hat/k_0 - 1) and relative RMSE, each +- its Monte Carlo SE "
