@@ -75,6 +75,56 @@ def summarise(est: list[list[float]], truth: list[float]) -> list[dict]:
     return rows
 
 
+def run_study(grade: str, channel: str, freq: float, n: int, reps: int, jmin: int, seed: int) -> dict:
+    """The Monte Carlo (see the module docstring): truth, per-method summaries and bookkeeping."""
+    spec = load_spec(grade)
+    ch = spec.channel(channel)
+    chain = ch.chain
+    if chain is None:
+        raise ValueError(f"study_chain: channel {channel} of {grade} has no chain")
+    d = chain.decimation(freq)
+    model = ch.noise_model(chain.internal_freq)
+    op = ChainOperator.from_chain(chain, freq)
+    truth = truth_table(ch)
+    draw_jit = jax.jit(draw, static_argnums=(1, 2, 3))
+    est = {m: [] for m in METHODS}
+    edge = {m: 0 for m in METHODS}
+    times = {m: 0.0 for m in METHODS}
+    key = jax.random.key(seed)
+    t_all = time.perf_counter()
+    var_out = 0.0
+    levels = None
+    for r in range(reps):
+        y = draw_jit(model, chain, d, n, jax.random.fold_in(key, r))
+        var_out += float(jnp.var(y)) / reps
+        wv = wavelet_variance(y)
+        levels = wv.levels
+        for m in METHODS:
+            t0 = time.perf_counter()
+            if m == "naive":
+                res = fit(wv, ch.model, freq)
+            elif m == "chain":
+                res = fit(wv, ch.model, freq, chain=op)
+            else:
+                res = fit(wv, ch.model, freq, scales=(jmin, wv.levels))
+            est[m].append(kf_values(res))
+            edge[m] += int(bool(jnp.any(res.at_boundary)))
+            times[m] += time.perf_counter() - t0
+        print(f"rep {r + 1}/{reps} ({time.perf_counter() - t_all:.0f} s)", flush=True)
+    values = [t[2] for t in truth]
+    return {
+        "truth": truth,
+        "stats": {m: summarise(est[m], values) for m in METHODS},
+        "edge": edge,
+        "times": times,
+        "levels": levels,
+        "chain": chain,
+        "d": d,
+        "model": ch.model,
+        "lsb_share": (chain.lsb**2 / 12.0) / var_out if chain.lsb else 0.0,
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grade", default="adis16405")
@@ -86,42 +136,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    spec = load_spec(args.grade)
-    ch = spec.channel(args.channel)
-    chain = ch.chain
-    if chain is None:
-        raise SystemExit(f"study_chain: channel {args.channel} of {args.grade} has no chain")
-    d = chain.decimation(args.freq)
-    model = ch.noise_model(chain.internal_freq)
-    op = ChainOperator.from_chain(chain, args.freq)
-    truth = truth_table(ch)
-    values = [t[2] for t in truth]
-    draw_jit = jax.jit(draw, static_argnums=(1, 2, 3))
-    est = {m: [] for m in METHODS}
-    edge = {m: 0 for m in METHODS}
-    times = {m: 0.0 for m in METHODS}
-    key = jax.random.key(args.seed)
-    t_all = time.perf_counter()
-    var_out = 0.0
-    levels = None
-    for r in range(args.reps):
-        y = draw_jit(model, chain, d, args.n, jax.random.fold_in(key, r))
-        var_out += float(jnp.var(y)) / args.reps
-        wv = wavelet_variance(y)
-        levels = wv.levels
-        for m in METHODS:
-            t0 = time.perf_counter()
-            if m == "naive":
-                res = fit(wv, ch.model, args.freq)
-            elif m == "chain":
-                res = fit(wv, ch.model, args.freq, chain=op)
-            else:
-                res = fit(wv, ch.model, args.freq, scales=(args.jmin, wv.levels))
-            est[m].append(kf_values(res))
-            edge[m] += int(bool(jnp.any(res.at_boundary)))
-            times[m] += time.perf_counter() - t0
-        print(f"rep {r + 1}/{args.reps} ({time.perf_counter() - t_all:.0f} s)", flush=True)
-    lsb_share = (chain.lsb**2 / 12.0) / var_out if chain.lsb else 0.0
+    res = run_study(args.grade, args.channel, args.freq, args.n, args.reps, args.jmin, args.seed)
+    chain, d, levels, edge, times = res["chain"], res["d"], res["levels"], res["edge"], res["times"]
+    truth, stats, lsb_share = res["truth"], res["stats"], res["lsb_share"]
     lines = [
         f"# Naive vs chain-aware GMWM on a filtered, decimated, rounded sensor ({args.grade} {args.channel})",
         "",
@@ -130,7 +147,7 @@ def main(argv=None) -> int:
         "",
         f"R = {args.reps} replications of N = {args.n} output samples at {args.freq:g} Hz, drawn at "
         f"{chain.internal_freq:g} Hz through the grade's chain ({chain.filter} {chain.taps} taps, decimation {d}, "
-        f"LSB {chain.lsb:.4g}, range {chain.range:.4g}); {levels} WV levels; model {ch.model} (the truth). "
+        f"LSB {chain.lsb:.4g}, range {chain.range:.4g}); {levels} WV levels; model {res['model']} (the truth). "
         f"Rounding to the LSB is {lsb_share:.2%} of the output variance (not in the chain-aware model). "
         "SE = sd / sqrt(R) of the estimates; `bias/SE` beyond 3 is a systematic error. "
         f"Fits with a term at its boundary: naive {edge['naive']}, chain {edge['chain']}, scales {edge['scales']} "
@@ -142,7 +159,6 @@ def main(argv=None) -> int:
         "| --- | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: |",
     ]
     label = {"naive": "naive", "chain": "chain-aware", "scales": f"naive --scales {args.jmin}:{levels}"}
-    stats = {m: summarise(est[m], values) for m in METHODS}
     for k, (term, name, t) in enumerate(truth):
         for m in METHODS:
             s = stats[m][k]
