@@ -139,7 +139,7 @@ def fit_row(x, c: str, model: str, freq: float, op: ChainOperator) -> tuple[str,
         if white_equivalent({k2: float(v) for k2, v in kf[k].items()}, freq) is not None and not flag:
             flag = " (white in disguise)"
         gm_text.append(f"{tau:.3g}{flag}")
-        if not res.at_boundary[k] and tau >= 2.0 / freq:
+        if not res.at_boundary[k] and tau >= 100.0 / freq:  # a bias term: >= 100 samples (sim/library tests)
             slow.append((tau, float(kf[k]["sqrt_q"]) * math.sqrt(tau / 2.0)))
     if slow:
         tau, sigma_b = max(slow)
