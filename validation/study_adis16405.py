@@ -22,18 +22,15 @@ The data are read, never copied. Pure JAX + the standard library (no numpy) exce
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import dataclasses
 import gzip
-import inspect
 import math
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 
-import estimator.selection as selection_module
 from estimator.chain import ChainOperator, chain_layout, lag_one, white_equivalent
 from estimator.gmwm import fit
 from estimator.inference import asymptotic_intervals
@@ -82,27 +79,10 @@ def unchained(spec):
     return dataclasses.replace(spec, channels=tuple(dataclasses.replace(c, chain=None) for c in spec.channels))
 
 
-@contextlib.contextmanager
-def _chain_layouts(freq: float, op: ChainOperator):
-    """While active, :func:`estimator.selection.select` builds its layouts through ``op``."""
-    saved = selection_module.layout_of
-    selection_module.layout_of = lambda model: chain_layout(model, freq, op)
-    try:
-        yield
-    finally:
-        selection_module.layout_of = saved
-
-
 def chain_select(x, freq: float, op: ChainOperator, candidates=SELECT_CANDIDATES):
     """``gmwm select`` through the declared chain: the WIC ranking of ``candidates`` with every
-    candidate's theoretical WV (and the weighting's covariance) taken through ``op``. Uses
-    ``select(..., chain=op)`` where the estimator has it (issue 15's ``select --chain``); otherwise
-    the same selection with its layouts swapped for chain layouts (the only change needed: every
-    model WV, covariance and interval of ``select`` goes through its layout)."""
-    if "chain" in inspect.signature(select).parameters:
-        return select(x, freq, list(candidates), chain=op)
-    with _chain_layouts(freq, op):
-        return select(x, freq, list(candidates))
+    candidate's theoretical WV (and the weighting's covariance) taken through ``op``."""
+    return select(x, freq, list(candidates), chain=op)
 
 
 def shares(sim_row, wv_real, scale: float) -> tuple[float, str, jax.Array]:
