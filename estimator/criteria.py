@@ -1,0 +1,94 @@
+"""Selection criteria on the GMWM objective: how much each candidate pays for its parameters.
+
+Every criterion is the objective ``Q(M)`` under the common weighting plus a penalty built from the
+candidate's estimated optimism ``o(M)`` (:mod:`estimator.selection`: ``2 tr(Omega Cov(nu(theta_hat),
+nu_hat))`` plus 2 per parameter the fit cannot determine). ``o / 2`` is the candidate's effective
+number of parameters in the units of ``Q``: with the efficient weighting and a well-specified model
+``o = 2 p`` and ``Q`` is a chi-square statistic (minus twice a log-likelihood ratio, asymptotically);
+with another weighting ``o / 2`` rescales each parameter to what it buys in ``Q``. So
+
+    criterion(M) = Q(M) + c(N) o(M) / 2,
+
+with ``c`` the price of one effective parameter:
+
+* ``asymptotic`` (the WIC, ``c = 2``, an AIC): an unbiased estimate of the prediction error. It is
+  not consistent: the drop of ``Q`` from a spurious term exceeds 2 per parameter with a probability
+  that does not vanish as N grows (16% for one chi-square(1) parameter; more for a GM at zero
+  amplitude, whose correlation time the fit places where it lowers ``Q`` most), so it adds spurious
+  terms at every length (30% of WN+RW replications at 2^18 grew a GM, ``results/selection.md``);
+* ``bootstrap``: the same ``c = 2`` with the optimism from a parametric bootstrap;
+* ``hq`` (Hannan and Quinn 1979, ``c = 2 log log N``, N the number of samples): the smallest price
+  that grows with N and still gives a consistent choice (the law of the iterated logarithm);
+  5.0 at N = 2^18, 5.1 at 2^20;
+* ``bic`` (Schwarz 1978, ``c = log N``): consistent, and the large-sample approximation of the
+  posterior probability of the model; 12.5 at N = 2^18. Its price makes a true but weak term
+  (one whose CRLB relative SD is a few tens of percent) lose to the smaller model.
+
+Whatever the price, two rules of :mod:`estimator.selection` hold: a candidate dominated by another
+(more parameters and a strictly larger objective) never ranks above it (:func:`dominance`), and a
+candidate with a GM faster than two sampling intervals (white noise in disguise) ranks after every
+candidate without one. Ties go to fewer parameters, then to the model string.
+"""
+
+from __future__ import annotations
+
+import math
+
+CRITERIA = ("asymptotic", "bootstrap", "hq", "bic")
+"""The criteria of ``estimator.select(criterion=...)`` and ``gmwm select --criterion``."""
+DEFAULT_CRITERION = "hq"
+"""The default: the criterion that chose the true model most often in the selection Monte Carlo
+(``python -m validation.study_selection``, ``results/selection.md``)."""
+BOOTSTRAP_OPTIMISM = ("bootstrap",)
+"""Criteria whose optimism is the parametric bootstrap's (the others use the asymptotic one)."""
+
+
+def price(criterion: str, n: int) -> float:
+    """``c(N)``, the price of one effective parameter (``o / 2``) in units of the objective:
+    2 (``asymptotic``, ``bootstrap``), ``2 log log N`` (``hq``), ``log N`` (``bic``); N samples."""
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion must be one of {CRITERIA}, got {criterion!r}")
+    if criterion in ("asymptotic", "bootstrap"):
+        return 2.0
+    if not (isinstance(n, int) and n >= 16):
+        raise ValueError(f"the {criterion} criterion needs the number of samples N >= 16, got {n!r}")
+    return 2.0 * math.log(math.log(n)) if criterion == "hq" else math.log(n)
+
+
+def dominance(p, objective, value) -> list[float]:
+    """``C(M) = max(value(M), max{C(M') : p(M') < p(M), Q(M') < Q(M)})``, the candidates taken by
+    increasing p: no candidate with more parameters and a strictly larger objective than another
+    gets a smaller criterion (with ties ranked by fewer parameters it never ranks above it); the
+    smallest raise that enforces it."""
+    out = [float(v) for v in value]
+    for i in sorted(range(len(p)), key=lambda k: p[k]):
+        dominating = [out[j] for j in range(len(p)) if p[j] < p[i] and objective[j] < objective[i]]
+        if dominating:
+            out[i] = max(out[i], max(dominating))
+    return out
+
+
+def criterion_values(criterion: str, p, objective, optimism, n: int) -> list[float]:
+    """``Q + c(N) o / 2`` for every candidate, dominance applied (see the module docstring)."""
+    c = price(criterion, n)
+    raw = [q + 0.5 * c * o for q, o in zip(objective, optimism, strict=True)]
+    return dominance(p, objective, raw)
+
+
+def ranking(values, p, names, disguised) -> list[int]:
+    """Candidate indices from best to worst: by criterion, then fewer parameters, then name; a
+    candidate with white noise in disguise after every candidate without."""
+    order = sorted(range(len(values)), key=lambda i: (_finite(values[i]), p[i], names[i]))
+    return sorted(order, key=lambda i: bool(disguised[i]))
+
+
+def choose(criterion: str, p, objective, optimism, disguised, *, n: int, names=None, levels=None) -> int:
+    """The index of the candidate the criterion picks (the first of :func:`ranking`)."""
+    del levels  # the price depends on the number of samples only
+    names = names if names is not None else [f"{i:04d}" for i in range(len(p))]
+    values = criterion_values(criterion, p, objective, optimism, n)
+    return ranking(values, p, names, disguised)[0]
+
+
+def _finite(v: float) -> float:
+    return v if math.isfinite(v) else math.inf

@@ -1,0 +1,276 @@
+"""Monte Carlo of model selection: does each criterion pick the true model (issue 17, item 6)?
+
+For every case (a true model, its KF table, a length N at 100 Hz and a candidate set), R series are
+simulated from the truth, the union of the candidates is fitted once (all its sub-models, the
+estimator's compiled core, as ``gmwm select`` does), and for every candidate the study records what
+every criterion of :mod:`estimator.criteria` needs: the objective ``Q`` under the common weighting,
+the asymptotic optimism (``2 tr(Omega Cov(nu(theta_hat), nu_hat))`` plus the rank charge), the
+number of parameters and the white-in-disguise flag. The confusion table of each criterion is then
+a function of these records (one Monte Carlo serves every criterion, on the same draws).
+
+Candidate sets: every sub-model of a union (distinct kind multisets). The harness's own study
+(:mod:`validation.study_inference`) uses the union WN+GM+GM+RW; the fresh cases use the true
+model's neighbours, the union of the truth with the terms a user would wonder about (an extra GM,
+RW, DR), four components (15 sub-model fits per replication; the 63-candidate default set, a
+7-component union, costs 127 and was not affordable on the shared 2-core machine of this study).
+
+The CRLB (:mod:`estimator.crlb`) says whether every term of the truth is identifiable at that length
+(relative SD <= 50% for every KF parameter); the 80% target of the issue applies to those cases.
+
+    python -m validation.study_selection run [--reps 100] [--cases NAME,...] [--cache FILE]
+    python -m validation.study_selection report [--cache FILE] [--out results/selection.md]
+
+``run`` appends blocks of ``BLOCK`` replications to the cache (JSON; block i draws from
+``fold_in(key(case seed), i)``), so a long study can be run in pieces and resumed; ``report`` writes
+the confusion tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import os
+import time
+import zlib
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+
+from estimator.core import at_boundary, masked_wv, scales
+from estimator.criteria import CRITERIA, DEFAULT_CRITERION, choose
+from estimator.crlb import crlb
+from estimator.gmwm import fit_core
+from estimator.inference import model_covariance, simulate_wv
+from estimator.layout import layout_of
+from estimator.selection import (
+    MIN_GM_TAU_SAMPLES,
+    count_params,
+    equivalent_masks,
+    objective_sensitivity,
+    parse_candidates,
+    pick_fits,
+)
+from sim.imu_models import PROCESSES, NoiseModel
+from validation.timing import machine
+
+FREQ = 100.0
+BLOCK = 25
+"""Replications per compiled batch (batches of 100 hung XLA:CPU, see the README's known problem)."""
+CACHE = "results/selection_mc.json"
+
+_H_WN, _H_RW = {"sqrt_q": 1e-3}, {"sqrt_q": 2e-4}
+_H_GM1, _H_GM2 = {"sqrt_q": 5e-3, "tau": 1.0}, {"sqrt_q": 5e-4, "tau": 30.0}
+U_HARNESS = ("WN", "GM", "GM", "RW")
+U_DR = ("WN", "GM", "RW", "DR")
+U_QN = ("QN", "WN", "GM", "RW")
+
+# (name, truth, KF table, N, union). KF units: WN sqrt_q [u/sqrt(Hz)], QN Q [u], GM sqrt_q [u/sqrt(s)]
+# and tau [s], RW sqrt_q [u/sqrt(s)], DR omega [u/s]; f = 100 Hz.
+CASES = (
+    # the harness's selection study (validation.study_inference selection), same truths and union
+    ("harness WN+RW", "WN+RW", [_H_WN, _H_RW], 2**18, U_HARNESS),
+    # fresh cases: the truth's neighbours
+    ("WN+RW", "WN+RW", [{"sqrt_q": 3e-3}, {"sqrt_q": 1e-4}], 2**19, U_DR),
+    ("QN+WN+RW", "QN+WN+RW", [{"Q": 2e-3}, {"sqrt_q": 5e-4}, {"sqrt_q": 1e-4}], 2**18, U_QN),
+    ("WN+DR", "WN+DR", [{"sqrt_q": 1e-3}, {"omega": 1e-6}], 2**19, U_DR),
+    ("WN+GM+RW", "WN+GM+RW", [{"sqrt_q": 2e-3}, {"sqrt_q": 2e-3, "tau": 10.0}, {"sqrt_q": 1e-4}], 2**19, U_HARNESS),
+    ("harness WN+GM+RW", "WN+GM+RW", [_H_WN, _H_GM1, _H_RW], 2**18, U_HARNESS),
+    ("WN+GM+GM+RW", "WN+GM+GM+RW", [_H_WN, _H_GM1, _H_GM2, _H_RW], 2**20, U_HARNESS),
+    ("harness WN+GM+GM+RW", "WN+GM+GM+RW", [_H_WN, _H_GM1, _H_GM2, _H_RW], 2**18, U_HARNESS),
+)
+
+
+def candidates_of(union: tuple[str, ...]) -> list[tuple[str, ...]]:
+    """Every sub-model of ``union`` (distinct kind multisets, canonical order), by size then name."""
+    order = list(PROCESSES)
+    subs = {tuple(sorted(c, key=order.index)) for r in range(1, len(union) + 1) for c in itertools.combinations(union, r)}
+    names = sorted(subs, key=lambda k: (count_params(k), "+".join(k)))
+    return parse_candidates(["+".join(k) for k in names])
+
+
+def union_u(spec: str, kf, union: tuple[str, ...]) -> jax.Array:
+    """The true model as parameters of ``union``, absent components at zero amplitude (log
+    amplitude -690, exp(-690)), so that one compiled program serves every truth of that union."""
+    model = NoiseModel.from_continuous(spec, kf, FREQ)
+    lay = layout_of(union)
+    out = jnp.zeros(lay.n_params).at[jnp.asarray(lay.amplitude)].set(-690.0)
+    used = [False] * len(union)
+    for comp in model.components:
+        j = next(i for i, k in enumerate(union) if k == comp.kind and not used[i])
+        used[j] = True
+        a, b = lay.slices[j]
+        out = out.at[a:b].set(comp.to_unconstrained())
+    return out
+
+
+@partial(jax.jit, static_argnames=("union", "n", "reps", "eq", "counts"))
+def selection_records(key, u_true, union, n, reps, eq, counts):
+    """R series of the truth; per replication and candidate: ``(Q, optimism, p, white_in_disguise)``
+    (the asymptotic optimism with the rank charge, as in :func:`estimator.selection.select`)."""
+    layout = layout_of(union)
+    levels = max(int(n).bit_length() - 2, 0)
+    nu = simulate_wv(NoiseModel(layout.components(u_true)), jax.random.split(key, reps), n, levels, False, jnp.inf)
+    tau = scales(levels)
+    gm_mask = jnp.asarray([k == "GM" for k in layout.kinds])
+    gm_start = jnp.asarray([layout.slices[i][0] + 1 if k == "GM" else 0 for i, k in enumerate(layout.kinds)])
+    slow = math.log(1.0 / MIN_GM_TAU_SAMPLES)  # log(beta dt) above this: tau < 2 dt
+
+    def one(nu_hat):
+        core, whiten, _ = fit_core(nu_hat, tau, layout, "diag", 4, 64, 1e-8, n, 1.0)
+        eq_a, counts_a = jnp.asarray(eq), jnp.asarray(counts)
+        u_c, obj_c, mask_c = pick_fits(layout, core.u, core.objective, nu_hat, tau, whiten, eq_a, counts_a)
+        cov = model_covariance(layout, core.u[-1], jnp.ones(layout.n_components), nu_hat, n, 1.0)
+        omega = whiten.T @ whiten
+
+        def per_candidate(args):
+            u, mask = args
+            jac = jax.jacfwd(lambda v: masked_wv(layout, v, tau, mask))(u)
+            sens, rank = objective_sensitivity(layout, u, mask, nu_hat, tau, whiten)
+            p = jnp.sum(mask[jnp.asarray(layout.owner)])
+            trace = 2.0 * jnp.trace(omega @ jac @ sens @ cov)
+            edge = at_boundary(layout, u, mask[:, None] * layout.component_wv(u, tau)) & (mask > 0)
+            fast = gm_mask & (mask > 0) & ~edge & (u[gm_start] > slow)
+            return trace + 2.0 * (p - rank), jnp.any(fast)
+
+        opt, disguised = jax.lax.map(per_candidate, (u_c, mask_c), batch_size=8)
+        return obj_c, opt, disguised
+
+    return jax.vmap(one)(nu)
+
+
+def _load(path):
+    if os.path.exists(path):
+        with open(path) as fh:
+            return json.load(fh)
+    return {}
+
+
+def _save(path, data):
+    tmp = path + ".tmp"
+    with open(tmp, "w") as fh:
+        json.dump(data, fh)
+    os.replace(tmp, path)
+
+
+def run(reps: int, names, cache: str) -> None:
+    data = _load(cache)
+    for name, spec, kf, n, union in CASES:
+        seed = zlib.crc32(name.encode()) % 100000  # a fixed seed per case, whatever the order of CASES
+        if names and name not in names:
+            continue
+        cands = candidates_of(union)
+        eq = equivalent_masks(union, cands)
+        counts = tuple(tuple(float(c.count(k)) for k in PROCESSES) for c in cands)
+        entry = data.setdefault(name, {"blocks": []})
+        u = union_u(spec, kf, union)
+        while BLOCK * len(entry["blocks"]) < reps:
+            i = len(entry["blocks"])
+            t = time.perf_counter()
+            key = jax.random.fold_in(jax.random.key(9100 + seed), i)
+            obj, opt, dis = jax.block_until_ready(selection_records(key, u, union, n, BLOCK, eq, counts))
+            dt = time.perf_counter() - t
+            entry["blocks"].append(
+                {"objective": obj.tolist(), "optimism": opt.tolist(), "disguised": dis.tolist(), "seconds": dt}
+            )
+            entry["machine"] = machine()
+            _save(cache, data)
+            print(f"{name}: block {i} ({BLOCK} reps) {dt:.1f} s", flush=True)
+
+
+def case_crlb(spec, kf, n) -> tuple[float, str]:
+    """The largest CRLB relative SD over the truth's KF parameters, and which parameter."""
+    b = crlb(spec, FREQ, n, kf)
+    rel = [float(v) for v in b.kf_rel_sd]
+    names = [f"{k}.{p}" for k, t in zip(b.kinds, b.table(), strict=True) for p in t]
+    j = max(range(len(rel)), key=rel.__getitem__)
+    return rel[j], names[j]
+
+
+def tallies(entry, cands, n, levels):
+    """Per criterion, per candidate: how many replications chose it."""
+    p = [count_params(c) for c in cands]
+    out = {c: [0] * len(cands) for c in CRITERIA_STUDIED}
+    for blk in entry["blocks"]:
+        for obj, opt, dis in zip(blk["objective"], blk["optimism"], blk["disguised"], strict=True):
+            for crit in CRITERIA_STUDIED:
+                out[crit][choose(crit, p, obj, opt, dis, n=n, levels=levels)] += 1
+    return out
+
+
+CRITERIA_STUDIED = tuple(c for c in CRITERIA if c != "bootstrap")
+
+
+def report(cache: str) -> list[str]:
+    data = _load(cache)
+    lines = [
+        "# Model selection: which criterion finds the true model (Monte Carlo)",
+        "",
+        f"Machine: {next((e.get('machine') for e in data.values()), machine())}. f = {FREQ:g} Hz, diagonal "
+        "weighting. Every replication fits the union of the candidates once (all its sub-models) and ranks the "
+        "candidates by each criterion of `estimator.criteria` on the same fits (one Monte Carlo, every criterion). "
+        "The white-in-disguise rule (a GM with tau < 2 dt ranks last) and the dominance rule apply to every "
+        "criterion. The binomial SE of a share near 80% at R = 100 is 4%.",
+        "",
+        f"The default criterion is `{DEFAULT_CRITERION}`.",
+        "",
+        "## Share of replications that chose the true model",
+        "",
+        "| case | N | candidates | CRLB: largest rel. SD | identifiable | R | "
+        + " | ".join(f"`{c}`" for c in CRITERIA_STUDIED)
+        + " |",
+        "|---|---:|---|---:|---|---:|" + "---:|" * len(CRITERIA_STUDIED),
+    ]
+    detail = []
+    for name, spec, kf, n, union in CASES:
+        if name not in data:
+            continue
+        entry = data[name]
+        reps = sum(len(b["objective"]) for b in entry["blocks"])
+        cands = candidates_of(union)
+        levels = max(int(n).bit_length() - 2, 0)
+        tally = tallies(entry, cands, n, levels)
+        names = ["+".join(c) for c in cands]
+        truth = names.index("+".join(parse_candidates([spec])[0]))
+        rel, which = case_crlb(spec, kf, n)
+        ok = "yes" if rel <= 0.5 else "no"
+        secs = sum(b["seconds"] for b in entry["blocks"])
+        lines.append(
+            f"| {name} | 2^{int(math.log2(n))} | sub-models of {'+'.join(union)} ({len(cands)}) | {rel:.1%} ({which}) | "
+            f"{ok} | {reps} | " + " | ".join(f"{tally[c][truth] / reps:.0%}" for c in CRITERIA_STUDIED) + " |"
+        )
+        shown = [i for i, _ in enumerate(names) if any(tally[c][i] for c in CRITERIA_STUDIED)]
+        detail += [
+            "",
+            f"### {name}: truth {spec} at N = 2^{int(math.log2(n))} ({n / FREQ / 60:.0f} min), R = {reps}, {secs:.0f} s",
+            "",
+            "| criterion | " + " | ".join(("**" + names[i] + "**") if i == truth else names[i] for i in shown) + " |",
+            "|---|" + "---:|" * len(shown),
+        ]
+        for c in CRITERIA_STUDIED:
+            detail.append(f"| `{c}` | " + " | ".join(str(tally[c][i]) for i in shown) + " |")
+    return lines + ["", "## Confusion tables (how many replications chose each candidate; the truth in bold)"] + detail
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("mode", choices=["run", "report"])
+    ap.add_argument("--reps", type=int, default=100)
+    ap.add_argument("--cases", default=None, help="comma-separated case names (default all)")
+    ap.add_argument("--cache", default=CACHE)
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args(argv)
+    if args.mode == "run":
+        run(args.reps, args.cases.split(",") if args.cases else None, args.cache)
+    else:
+        text = "\n".join(report(args.cache)) + "\n"
+        if args.out:
+            with open(args.out, "w") as fh:
+                fh.write(text)
+        print(text)
+
+
+if __name__ == "__main__":
+    main()
