@@ -21,6 +21,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from .criteria import price
+
 BOUNDARY_NOTE = "at boundary: not supported by the data"
 """What a component at its boundary is called: the data cannot tell it from an absent one."""
 AT_BOUNDARY = "n/a (at boundary)"
@@ -254,12 +256,19 @@ def selection_kf_table(r: dict, unit: str | None) -> tuple[list[str], list[list[
 
 
 def selection_header(d: dict) -> str:
-    crit = "bootstrap" if d["criterion"] == "bootstrap" else "asymptotic"
-    return (
+    head = (
         f"Model selection at {d['freq']:g} Hz, N = {d['n']}, J = {d['levels']}, {d['weighting']} weighting, "
         f"{'robust' if d['robust'] else 'classic'} WV: {len(d['ranking'])} candidates fitted as sub-models of "
-        f"{d['union']}; WIC = objective + optimism ({crit}" + (f", B = {d['B']}" if d["B"] else "") + ")"
+        f"{d['union']}; "
     )
+    if d["criterion"] in ("hq", "bic"):  # estimator.criteria: Q + c(N) optimism / 2
+        c = "2 log log N" if d["criterion"] == "hq" else "log N"
+        return head + (
+            f"criterion ({d['criterion']}, column WIC) = objective + c optimism / 2, c = {c} = "
+            f"{price(d['criterion'], d['n']):.3f}"
+        )
+    crit = "bootstrap" if d["criterion"] == "bootstrap" else "asymptotic"
+    return head + f"WIC = objective + optimism ({crit}" + (f", B = {d['B']}" if d["B"] else "") + ")"
 
 
 def ranked_model_line(r: dict) -> str:

@@ -36,6 +36,12 @@ Two rules keep the criterion honest:
   noisy bootstrap optimism raise every larger model's penalty and erase their differences.
 
 The ranking is by WIC, ties broken by fewer parameters, then by the model string: deterministic.
+
+The WIC is an AIC: it prices each effective parameter at 2 and adds spurious terms at every length.
+``criterion="hq"`` (the default) or ``"bic"`` price it at ``2 log log N`` or ``log N``, consistent
+criteria (:mod:`estimator.criteria`; which one finds the true model most often is measured by
+``python -m validation.study_selection``, ``results/selection.md``). The ``wic`` field then holds
+that criterion's value.
 """
 
 from __future__ import annotations
@@ -52,6 +58,8 @@ from jaxtyping import Array, ArrayLike, PRNGKeyArray
 from sim.imu_models import PROCESSES, Link, NoiseModel, check_freq, parse_model
 
 from .core import at_boundary, masked_wv, scales
+from .criteria import BOOTSTRAP_OPTIMISM, DEFAULT_CRITERION, criterion_values
+from .criteria import CRITERIA as CRITERIA
 from .gmwm import WEIGHTINGS, fit_core
 from .gof import gof_p_value
 from .inference import (
@@ -66,7 +74,6 @@ from .robust import DEFAULT_EFF
 from .starts import subsets
 from .wavelet_variance import WaveletVariance, check_levels, check_series, robust_constants, tuning_of, wavelet_variance
 
-CRITERIA = ("asymptotic", "bootstrap")
 MAX_GM = 3
 HESSIAN_RCOND = 1e-10
 """Eigenvalues of the objective's Hessian below this fraction of the largest are dropped (the
@@ -342,7 +349,7 @@ def select(
     freq: float,
     candidates=None,
     *,
-    criterion: str = "asymptotic",
+    criterion: str = DEFAULT_CRITERION,
     b: int = 100,
     key: PRNGKeyArray | int = 0,
     max_gm: int = MAX_GM,
@@ -356,9 +363,11 @@ def select(
     rtol: float = 1e-8,
 ) -> Selection:
     """Rank ``candidates`` (model strings; default every subset of {WN, QN, RW, DR, up to
-    ``max_gm`` GM}) fitted to a series (or its wavelet variance) by the WIC; see the module
-    docstring. ``criterion="bootstrap"`` estimates the optimism from ``b`` parametric-bootstrap
-    replications of the union (seeded by ``key``: the result is reproducible)."""
+    ``max_gm`` GM}) fitted to a series (or its wavelet variance) by ``criterion`` (one of
+    :data:`estimator.criteria.CRITERIA`: ``"hq"``, the default, and ``"bic"`` are consistent;
+    ``"asymptotic"`` is the WIC); see the module docstring. ``criterion="bootstrap"`` is the WIC with
+    the optimism from ``b`` parametric-bootstrap replications of the union (seeded by ``key``: the
+    result is reproducible)."""
     check_freq(freq)
     if criterion not in CRITERIA:
         raise ValueError(f"criterion must be one of {CRITERIA}, got {criterion!r}")
@@ -382,7 +391,7 @@ def select(
             f"the union of the candidates, {'+'.join(union)}, has {layout.n_params} parameters but the wavelet "
             f"variance has only {wv.levels} scales: give fewer candidates (or fewer GM terms) or a longer recording"
         )
-    if criterion == "bootstrap" and (not isinstance(b, int) or b < 2):
+    if criterion in BOOTSTRAP_OPTIMISM and (not isinstance(b, int) or b < 2):
         raise ValueError(f"the number of bootstrap replications B must be an integer >= 2, got {b!r}")
     eq = equivalent_masks(union, cands)
     f = jnp.asarray(freq, dtype=jnp.float64)
@@ -391,7 +400,7 @@ def select(
     core, whiten, _ = fit_core(wv.nu2, wv.scales, layout, weighting, n_starts, max_steps, rtol, wv.n, wv.eff)
     out = candidates_core(core.u, core.objective, wv.nu2, wv.scales, whiten, f, layout, eq, counts, wv.n, wv.eff, level)
     trace = out["trace"]
-    if criterion == "bootstrap":
+    if criterion in BOOTSTRAP_OPTIMISM:
         if isinstance(key, int):
             key = jax.random.key(key)
         trace = _bootstrap_optimism(
@@ -413,7 +422,8 @@ def select(
             rtol,
         )
     optimism = trace + out["charge"]
-    return _rank(cands, out, optimism, criterion, union, float(freq), wv, weighting, b if criterion == "bootstrap" else None)
+    boot = b if criterion in BOOTSTRAP_OPTIMISM else None
+    return _rank(cands, out, optimism, criterion, union, float(freq), wv, weighting, boot)
 
 
 def dominance_wic(p, objective, optimism) -> list[float]:
@@ -433,7 +443,7 @@ def _rank(cands, out, optimism, criterion, union, freq, wv, weighting, b) -> Sel
     p = [count_params(c) for c in cands]
     opt = [float(v) for v in optimism]
     obj = [float(v) for v in out["objective"]]
-    wic = dominance_wic(p, obj, opt)
+    wic = criterion_values(criterion, p, obj, opt, wv.n)  # the WIC (Q + optimism) for asymptotic / bootstrap
     pen = [w - o for w, o in zip(wic, obj, strict=True)]
     order = sorted(range(len(cands)), key=lambda i: (wic[i], p[i], names[i]))  # re-sorted below
     pv = [float(v) if math.isfinite(float(v)) else None for v in out["p_value"]]

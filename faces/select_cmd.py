@@ -7,6 +7,11 @@ import argparse
 
 from faces.io import add_input_arguments
 
+CRITERIA = ("asymptotic", "bootstrap", "hq", "bic")
+"""``estimator.criteria.CRITERIA`` (spelled out: ``gmwm --help`` must not import JAX; a test checks they agree)."""
+DEFAULT_CRITERION = "hq"
+"""``estimator.criteria.DEFAULT_CRITERION``."""
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("select", help="choose a noise model by the Wavelet Information Criterion (WIC)")
@@ -21,9 +26,11 @@ def add_parser(sub) -> None:
     p.add_argument("--max-gm", type=int, default=3, help="most GM terms in the default candidate set (default 3)")
     p.add_argument(
         "--criterion",
-        default="asymptotic",
-        choices=["asymptotic", "bootstrap"],
-        help="how the WIC's optimism is estimated (default asymptotic)",
+        default=DEFAULT_CRITERION,
+        choices=CRITERIA,
+        help="hq: objective + 2 log log N x optimism / 2 (Hannan-Quinn, consistent; default); bic: log N instead "
+        "(consistent, harsher); asymptotic: the WIC, objective + optimism (an AIC: adds spurious terms); bootstrap: "
+        "the WIC with a bootstrap optimism",
     )
     p.add_argument("--B", type=int, default=None, help="bootstrap replications with --criterion bootstrap (default 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap simulations (default 0)")

@@ -64,8 +64,8 @@ def test_selection_rules_and_determinism(wn_rw_series):
     with more parameters and a strictly larger objective than another has a smaller WIC; WN alone
     and RW alone are rejected by their goodness of fit (p < 0.05); the true model WN+RW is chosen (a fixed series: with
     the penalty ~ 2 per parameter a larger candidate needs an objective drop of 2+ to win)."""
-    sel = select(wn_rw_series, 100.0, CANDIDATES)
-    again = select(wn_rw_series, 100.0, list(reversed(CANDIDATES)))
+    sel = select(wn_rw_series, 100.0, CANDIDATES, criterion="asymptotic")
+    again = select(wn_rw_series, 100.0, list(reversed(CANDIDATES)), criterion="asymptotic")
     assert sel.best == again.best == "WN+RW"
     assert {c: sel.wic[i] for i, c in enumerate(sel.candidates)} == {c: again.wic[i] for i, c in enumerate(again.candidates)}
     for i, c in enumerate(sel.candidates):  # the penalty is the optimism unless the candidate is dominated

@@ -23,6 +23,7 @@ from sim.imu_models import NoiseModel
 GOLDEN = Path(__file__).parent.parent / "golden" / "cli_report.json"
 CANDIDATES = "WN,RW,QN,WN+RW,QN+RW,WN+QN+RW"
 REL = 1e-12
+WIC = ["--criterion", "asymptotic"]  # the pin is of the WIC; the default criterion (hq) is tested in test_criteria.py
 
 
 @pytest.fixture(scope="module")
@@ -52,11 +53,12 @@ def _produce(series_file, capsys) -> dict:
         "fit_text": _run(capsys, base + ["--model", "WN+GM+RW", "--ci", "asymptotic", "--unit", "rad/s"]),
         "fit_plain_text": _run(capsys, base + ["--model", "WN+RW"]),
         "select": json.loads(
-            _run(capsys, ["select", f, "--column", "gyro", "--freq", "100", "--candidates", CANDIDATES, "--json"])
+            _run(capsys, ["select", f, "--column", "gyro", "--freq", "100", "--candidates", CANDIDATES, "--json"] + WIC)
         ),
         "select_text": _run(
             capsys,
-            ["select", f, "--column", "gyro", "--freq", "100", "--candidates", CANDIDATES, "--top", "2", "--unit", "rad/s"],
+            ["select", f, "--column", "gyro", "--freq", "100", "--candidates", CANDIDATES, "--top", "2", "--unit", "rad/s"]
+            + WIC,
         ),
     }
     for key in ("fit_plain", "fit_ci", "fit_gm_ci", "select"):

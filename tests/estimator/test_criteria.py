@@ -1,0 +1,125 @@
+"""Selection criteria (estimator/criteria.py): prices, the rules on known objective values, the
+select() wiring and a small Monte Carlo (slow) of the consistent criterion against the WIC."""
+
+import math
+
+import jax
+import pytest
+
+from estimator.criteria import (
+    CRITERIA,
+    DEFAULT_CRITERION,
+    choose,
+    criterion_values,
+    dominance,
+    price,
+    ranking,
+)
+from estimator.selection import select
+from sim.imu_models import NoiseModel
+
+CANDIDATES = ["WN", "RW", "QN", "WN+RW", "QN+RW", "WN+QN+RW"]
+
+
+@pytest.fixture(scope="module")
+def wn_rw_series():  # the series of tests/estimator/test_selection.py (shared compiled functions)
+    model = NoiseModel.from_continuous("WN+RW", [{"sqrt_q": 1e-2}, {"sqrt_q": 1e-2}], 100.0)
+    return model.simulate(jax.random.key(0), 4096)
+
+
+def test_prices_are_the_closed_forms():
+    n = 2**18
+    assert price("asymptotic", n) == price("bootstrap", n) == 2.0
+    assert price("hq", n) == pytest.approx(2 * math.log(18 * math.log(2)), rel=1e-15)  # 5.0 at 2^18
+    assert price("bic", n) == pytest.approx(18 * math.log(2), rel=1e-15)  # 12.5
+    assert price("hq", 2**20) > price("hq", 2**18)  # grows without bound: consistent
+    with pytest.raises(ValueError, match=r"criterion must be one of \('asymptotic', 'bootstrap', 'hq', 'bic'\), got 'aic'"):
+        price("aic", n)
+    with pytest.raises(ValueError, match="N >= 16, got 8"):
+        price("bic", 8)
+
+
+def test_a_spurious_term_wins_under_the_wic_and_loses_under_the_consistent_criteria():
+    """WN+RW (p = 2, Q = 20, optimism 4) against WN+GM+RW (p = 4, Q = 12, optimism 8): a drop of 8
+    for 2 effective parameters beats the WIC's price (2 each: 24 > 20) but not 2 log log N = 5.05
+    (30.1 < 32.2) nor log N = 12.5 at N = 2^18. A drop of 60 (a true term) wins under all three."""
+    n, p, opt = 2**18, [2, 4], [4.0, 8.0]
+    assert choose("asymptotic", p, [20.0, 12.0], opt, [False, False], n=n) == 1
+    assert choose("hq", p, [20.0, 12.0], opt, [False, False], n=n) == 0
+    assert choose("bic", p, [20.0, 12.0], opt, [False, False], n=n) == 0
+    c = price("hq", n)
+    assert criterion_values("hq", p, [20.0, 12.0], opt, n) == pytest.approx([20 + 2 * c, 12 + 4 * c], rel=1e-15)
+    for crit in ("asymptotic", "hq", "bic"):
+        assert choose(crit, p, [72.0, 12.0], opt, [False, False], n=n) == 1, crit
+
+
+def test_the_wic_is_unchanged_by_the_refactor():
+    """criterion "asymptotic" is Q + optimism with the old dominance rule, bit for bit."""
+    from estimator.selection import dominance_wic
+
+    p, q, o = [2, 4, 3], [10.0, 10.5, 5.0], [4.0, 0.1, 6.0]
+    assert criterion_values("asymptotic", p, q, o, 4096) == dominance_wic(p, q, o) == [14.0, 14.0, 11.0]
+
+
+def test_dominance_ties_and_white_noise_in_disguise():
+    # a dominated candidate (more parameters, larger objective) is raised to its dominator's value
+    assert dominance([2, 4], [10.0, 11.0], [30.0, 11.1]) == [30.0, 30.0]
+    # a tie goes to fewer parameters, then to the name
+    assert ranking([5.0, 5.0, 5.0], [4, 2, 2], ["a", "c", "b"], [False] * 3) == [2, 1, 0]
+    # a candidate with a GM faster than 2 dt ranks after every candidate without, whatever its value
+    assert ranking([1.0, 9.0, 5.0], [2, 2, 3], ["x", "y", "z"], [True, False, False]) == [2, 1, 0]
+    assert choose("hq", [2, 2], [0.0, 50.0], [4.0, 4.0], [True, False], n=4096) == 1
+
+
+def test_select_uses_the_criterion(wn_rw_series):
+    """select(): the default is the consistent criterion, its value Q + c(N) optimism / 2 (dominance
+    aside), its name in the JSON; the WIC path gives Q + optimism on the same fits."""
+    hq = select(wn_rw_series, 100.0, CANDIDATES)
+    wic = select(wn_rw_series, 100.0, CANDIDATES, criterion="asymptotic")
+    assert hq.criterion == DEFAULT_CRITERION == "hq" and hq.to_dict()["criterion"] == "hq"
+    assert hq.objective == wic.objective and hq.optimism == wic.optimism
+    c = price("hq", 4096)
+    want = criterion_values("hq", hq.n_params, hq.objective, hq.optimism, 4096)
+    assert hq.wic == want
+    assert wic.wic == criterion_values("asymptotic", hq.n_params, hq.objective, hq.optimism, 4096)
+    raw = [q + 0.5 * c * o for q, o in zip(hq.objective, hq.optimism, strict=True)]
+    assert all(w >= r - 1e-12 for w, r in zip(hq.wic, raw, strict=True))
+    assert hq.best == "WN+RW"
+    from estimator.report import selection_header
+
+    assert f"c = 2 log log N = {c:.3f}" in selection_header(hq.to_dict())
+
+
+def test_the_cli_lists_the_criteria_of_the_estimator():
+    from faces import select_cmd
+
+    assert select_cmd.CRITERIA == CRITERIA and select_cmd.DEFAULT_CRITERION == DEFAULT_CRITERION
+
+
+@pytest.mark.slow
+def test_small_monte_carlo_the_consistent_criterion_finds_wn_rw():
+    """R = 25 WN+RW series (N = 2^16, 100 Hz; CRLB relative SD of the RW 9%) ranked among the 7
+    sub-models of WN+GM+RW: the default picks the truth in at least 20 (if its rate were 80%, fewer
+    than 20 has probability 0.38; the study measures ~95%, where fewer than 20 has probability 0.007),
+    and at least as often as the WIC, which adds the spurious GM."""
+    from estimator.selection import count_params, equivalent_masks
+    from sim.imu_models import PROCESSES
+    from validation.study_selection import candidates_of, selection_records, union_u
+
+    union = ("WN", "GM", "RW")
+    cands = candidates_of(union)
+
+    eq = equivalent_masks(union, cands)
+    counts = tuple(tuple(float(c.count(k)) for k in PROCESSES) for c in cands)
+    n = 2**16
+    u = union_u("WN+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 2e-4}], union)
+    obj, opt, dis = selection_records(jax.random.key(3), u, union, n, 25, eq, counts)
+    p = [count_params(c) for c in cands]
+    truth = ["+".join(c) for c in cands].index("WN+RW")
+    hits = {}
+    for crit in ("asymptotic", DEFAULT_CRITERION):
+        hits[crit] = sum(
+            choose(crit, p, o.tolist(), g.tolist(), d.tolist(), n=n) == truth for o, g, d in zip(obj, opt, dis, strict=True)
+        )
+    assert hits[DEFAULT_CRITERION] >= 20, hits
+    assert hits[DEFAULT_CRITERION] >= hits["asymptotic"], hits
