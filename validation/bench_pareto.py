@@ -1,6 +1,8 @@
 """Run time against error: time per fit and relative RMSE of every KF parameter over a grid of
 estimator settings, with the Allan-variance slope fit (IEEE Std 952 style, ``baselines.allan_fit``)
-as the method users otherwise pick; writes a Pareto table and plot (``gmwm bench``).
+as the method users otherwise pick, and the Whittle maximum-likelihood fit (``estimator.mle``,
+``gmwm fit --method mle``) as the efficient baseline: it attains the CRLB, so its error is the
+floor that any estimator can reach at that length; writes a Pareto table and plot (``gmwm bench``).
 
 Truth: the WN+GM+RW gyro of ``validation/studies/gyro-mems.toml`` (ARW 5.8e-4 rad/s/√Hz, GM
 sigma_b 2e-4 rad/s with tau = 30 s, i.e. sqrt_q = 5.16e-5 rad/s/√s, RRW 1e-5 rad/s/√s), logged at
@@ -23,7 +25,8 @@ the R replications are fitted warm in ``fit_many`` batches of the same size at e
 median over batches of batch time / batch size, which shrugs off the load spikes of a shared
 machine better than the mean. The Allan fit is timed the same way: one call apart, then the loop
 over each batch's series (AllanTools' ``oadev`` and the line readings), the median over batches of
-the time per series.
+the time per series. The ML fit is timed as a GMWM setting (``fit_mle_many`` on the batch), and its
+time includes its GMWM start (default settings), as ``gmwm fit --method mle`` does.
 
 float32 means: the series is cast to float32 before the wavelet variance, whose MODWT pyramid then
 runs in single precision (``wavelet_variance(..., dtype=jnp.float32)``, sums of squares still in
@@ -50,6 +53,7 @@ from tqdm.auto import tqdm
 
 from baselines.allan_fit import allan_fit_kf
 from estimator.gmwm import fit, fit_many
+from estimator.mle import fit_mle_many
 from estimator.wavelet_variance import default_levels, wavelet_variance
 from validation.files import write_atomic
 from validation.pareto_flags import VARIANTS
@@ -68,7 +72,7 @@ class Setting:
     """One point of the grid. ``levels_drop``: J = default J (floor(log2 N) - 1) minus this many."""
 
     log2n: int
-    method: str = "gmwm"  # or "allan"
+    method: str = "gmwm"  # or "allan", "mle"
     levels_drop: int = 0
     robust: bool = False
     weighting: str = "diag"
@@ -88,6 +92,8 @@ class Setting:
         """The plot's tag: the length and what differs from the default settings."""
         if self.method == "allan":
             return f"Allan 2^{self.log2n}"
+        if self.method == "mle":
+            return f"ML 2^{self.log2n}"
         tags = [f"2^{self.log2n}"] + ([f"J={self.levels}"] if self.levels_drop else []) + (["robust"] if self.robust else [])
         tags += [self.weighting] if self.weighting != "diag" else []
         tags += [f"{self.n_starts} starts"] if self.n_starts != 4 else []
@@ -97,12 +103,20 @@ class Setting:
     def label(self) -> str:
         if self.method == "allan":
             return f"Allan slope fit, N=2^{self.log2n}"
+        if self.method == "mle":
+            return f"Whittle ML (GMWM start), N=2^{self.log2n}"
         wv = "robust" if self.robust else "classic"
         return f"GMWM N=2^{self.log2n} J={self.levels} {wv} {self.weighting} starts={self.n_starts} {self.dtype}"
 
 
 def grid(
-    lengths: list[int], base: int, variants: list[str], levels_drop: int = 3, allan: bool = True, extras: bool = True
+    lengths: list[int],
+    base: int,
+    variants: list[str],
+    levels_drop: int = 3,
+    allan: bool = True,
+    extras: bool = True,
+    mle: bool = True,
 ) -> list[Setting]:
     """The default settings at every length, one-at-a-time variations at ``base``, and (``extras``)
     the cheapest and the most thorough corner: 1 start at the shortest length, full weighting at
@@ -125,6 +139,8 @@ def grid(
         out += [Setting(min(lengths), n_starts=1), Setting(max(lengths), weighting="full")]
     if allan:
         out += [Setting(L, method="allan") for L in lengths]
+    if mle:
+        out += [Setting(L, method="mle") for L in lengths]
     seen, uniq = set(), []
     for s in out:
         if s not in seen:
@@ -176,6 +192,10 @@ def _f32_fit(s: Setting):
 
 
 def _gmwm_batch(s: Setting, xb):
+    if s.method == "mle":
+        res = fit_mle_many(xb, "WN+GM+RW", FREQ, levels=s.levels, n_starts=s.n_starts)
+        kf = res.kf()
+        return jax.block_until_ready((kf, res.converged, res.at_boundary, res.objective))
     if s.dtype == "f32":
         res = _f32_fit(s)(xb)
     else:
@@ -260,7 +280,7 @@ def markdown(rows: list[Row], studies: dict[int, Study], meta: dict) -> str:
     params = next(iter(studies.values())).parameters()
     heads = [f"{label} {name}" for _, label, name, _ in params]
     lines = [
-        "# Run time against error: GMWM settings and the Allan slope fit",
+        "# Run time against error: GMWM settings, the Allan slope fit and the ML baseline",
         "",
         f"Truth: WN+GM+RW gyro at {FREQ:g} Hz, "
         + ", ".join(f"{label} {name} = {truth:g}" for _, label, name, truth in params)
@@ -276,7 +296,8 @@ def markdown(rows: list[Row], studies: dict[int, Study], meta: dict) -> str:
         + meta["cache"]
         + "). Relative RMSE ± its Monte Carlo SE (delta method). *Worst*: the largest relative "
         "RMSE over the parameters, the error measure of the Pareto front (★: no other row is both at least as fast "
-        "and at least as accurate). float32: the series is cast to float32 before the wavelet variance, whose "
+        "and at least as accurate). Whittle ML: the efficient baseline (it attains the CRLB), timed with its GMWM start. "
+        "float32: the series is cast to float32 before the wavelet variance, whose "
         "pyramid runs in single precision (sums in float64); the fit stays in float64.",
         "",
         "| setting | time per fit [ms] | first call [s] | "
@@ -326,14 +347,14 @@ def plot(rows: list[Row], studies: dict[int, Study], path: Path) -> None:
     palette = ["tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:olive"]
     colours = {L: palette[k % len(palette)] for k, L in enumerate(sorted(studies))}
     for r, (t, e), w in zip(rows, pts, worst, strict=True):
-        allan = r.setting.method == "allan"
+        allan, mle = r.setting.method == "allan", r.setting.method == "mle"
         ax.errorbar(
             [t],
             [e],
             yerr=[[min(w[1], 0.99 * e)], [w[1]]],
-            fmt="X" if allan else "o",
-            ms=10 if allan else 6,
-            color="tab:red" if allan else colours[r.setting.log2n],
+            fmt="X" if allan else ("D" if mle else "o"),
+            ms=10 if allan else (8 if mle else 6),
+            color="tab:red" if allan else ("black" if mle else colours[r.setting.log2n]),
             capsize=2,
             mec="black" if allan else None,
         )
@@ -344,6 +365,8 @@ def plot(rows: list[Row], studies: dict[int, Study], path: Path) -> None:
     for L in sorted(studies):
         ax.plot([], [], "o", color=colours[L], label=f"GMWM, N = 2^{L}")
     ax.plot([], [], "X", color="tab:red", mec="black", ms=10, label="Allan slope fit (AllanTools)")
+    if any(r.setting.method == "mle" for r in rows):
+        ax.plot([], [], "D", color="black", ms=8, label="Whittle ML (efficient baseline)")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("time per fit [ms] (warm)")
@@ -364,7 +387,7 @@ def run(args: argparse.Namespace, command: str = "python -m validation.bench_par
         raise ValueError(f"--reps must be >= 2, got {args.reps}")
     base = args.base if args.base is not None else sorted(lengths)[len(lengths) // 2]
     variants = [] if args.variants.strip() in ("", "none") else [v.strip() for v in args.variants.split(",")]
-    settings = grid(lengths, base, variants, args.levels_drop, not args.no_allan, args.extras)
+    settings = grid(lengths, base, variants, args.levels_drop, not args.no_allan, args.extras, not args.no_mle)
     lengths = sorted({s.log2n for s in settings})
     studies = {L: study_for(L, args.reps, args.seed) for L in lengths}
     load_before = " ".join(f"{v:.1f}" for v in os.getloadavg())

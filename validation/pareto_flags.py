@@ -26,6 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--extras", action="store_true", help="also 1 start at the shortest length and full weighting at the longest"
     )
     p.add_argument("--no-allan", action="store_true", help="skip the Allan slope fit baseline")
+    p.add_argument("--no-mle", action="store_true", help="skip the Whittle maximum-likelihood (efficient) baseline")
     p.add_argument("--seed", type=int, default=952)
     p.add_argument("--batch", type=int, default=8, help="replications per fit_many batch, at every length (default 8)")
     p.add_argument("--out-md", default="results/pareto.md", metavar="FILE")

@@ -21,7 +21,10 @@ def test_grid_varies_one_setting_at_a_time():
         Setting(16, dtype="f32"),
         Setting(14, method="allan"),
         Setting(16, method="allan"),
+        Setting(14, method="mle"),
+        Setting(16, method="mle"),
     ]
+    assert grid([14], 14, [], allan=False, extras=False, mle=False) == [Setting(14)]
     assert Setting(16, levels_drop=3).levels == 12
 
 
@@ -50,6 +53,7 @@ def test_tiny_bench_writes_table_and_figure(tmp_path, monkeypatch, capsys):
     text = md.read_text()
     assert "| GMWM N=2^7 J=6 classic diag starts=4 f64 |" in text
     assert "| Allan slope fit, N=2^7 |" in text
+    assert "| Whittle ML (GMWM start), N=2^7 |" in text  # the efficient baseline (issue 17)
     assert text.count("★") >= 1  # the fastest row is always on the front
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(p.name for p in tmp_path.iterdir() if p.is_file()) == ["pareto.md", "pareto.png"]  # no temp files
