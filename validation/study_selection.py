@@ -70,16 +70,17 @@ U_QN = ("QN", "WN", "GM", "RW")
 # (name, truth, KF table, N, union). KF units: WN sqrt_q [u/sqrt(Hz)], QN Q [u], GM sqrt_q [u/sqrt(s)]
 # and tau [s], RW sqrt_q [u/sqrt(s)], DR omega [u/s]; f = 100 Hz.
 CASES = (
-    # the harness's selection study (validation.study_inference selection), same truths and union
+    # the harness's selection study (validation.study_inference selection): same truths and union; one
+    # compiled program (union, N) serves every case that shares them, so the cases are grouped by it
     ("harness WN+RW", "WN+RW", [_H_WN, _H_RW], 2**18, U_HARNESS),
-    # fresh cases: the truth's neighbours
-    ("WN+RW", "WN+RW", [{"sqrt_q": 3e-3}, {"sqrt_q": 1e-4}], 2**19, U_DR),
-    ("QN+WN+RW", "QN+WN+RW", [{"Q": 2e-3}, {"sqrt_q": 5e-4}, {"sqrt_q": 1e-4}], 2**18, U_QN),
-    ("WN+DR", "WN+DR", [{"sqrt_q": 1e-3}, {"omega": 1e-6}], 2**19, U_DR),
-    ("WN+GM+RW", "WN+GM+RW", [{"sqrt_q": 2e-3}, {"sqrt_q": 2e-3, "tau": 10.0}, {"sqrt_q": 1e-4}], 2**19, U_HARNESS),
     ("harness WN+GM+RW", "WN+GM+RW", [_H_WN, _H_GM1, _H_RW], 2**18, U_HARNESS),
-    ("WN+GM+GM+RW", "WN+GM+GM+RW", [_H_WN, _H_GM1, _H_GM2, _H_RW], 2**20, U_HARNESS),
+    # fresh cases: the truth's neighbours
+    ("WN+GM+RW", "WN+GM+RW", [{"sqrt_q": 2e-3}, {"sqrt_q": 2e-3, "tau": 10.0}, {"sqrt_q": 2e-4}], 2**18, U_HARNESS),
     ("harness WN+GM+GM+RW", "WN+GM+GM+RW", [_H_WN, _H_GM1, _H_GM2, _H_RW], 2**18, U_HARNESS),
+    ("WN+RW", "WN+RW", [{"sqrt_q": 3e-3}, {"sqrt_q": 1e-4}], 2**18, U_DR),
+    ("WN+DR", "WN+DR", [{"sqrt_q": 1e-3}, {"omega": 1e-6}], 2**18, U_DR),
+    ("QN+WN+RW", "QN+WN+RW", [{"Q": 2e-3}, {"sqrt_q": 5e-4}, {"sqrt_q": 1e-4}], 2**18, U_QN),
+    ("WN+GM+GM+RW", "WN+GM+GM+RW", [_H_WN, _H_GM1, _H_GM2, _H_RW], 2**20, U_HARNESS),
 )
 
 
@@ -204,7 +205,10 @@ CRITERIA_STUDIED = tuple(c for c in CRITERIA if c != "bootstrap")
 
 
 def report(cache: str) -> list[str]:
-    data = _load(cache)
+    """The tables; ``cache`` may name several files (comma-separated, e.g. of runs in parallel)."""
+    data = {}
+    for path in cache.split(","):
+        data.update(_load(path))
     lines = [
         "# Model selection: which criterion finds the true model (Monte Carlo)",
         "",
@@ -262,6 +266,8 @@ def main(argv=None) -> None:
     ap.add_argument("--cache", default=CACHE)
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
+    if os.environ.get("GMWM_CACHE_DIR"):  # JAX's persistent compilation cache: a resumed run does not compile again
+        jax.config.update("jax_compilation_cache_dir", os.environ["GMWM_CACHE_DIR"])
     if args.mode == "run":
         run(args.reps, args.cases.split(",") if args.cases else None, args.cache)
     else:

@@ -38,3 +38,35 @@ def test_not_identifiable_by_the_crlb():
     res = StudyResult(st, [fr])
     assert res.recovered() == (1, 1, 2)
     assert "not identifiable (CRLB rel. SD" in summary_markdown(res, figures=False)
+
+
+def test_every_shipped_study_table_has_the_crlb_columns():
+    """results/studies/*/summary.{csv,md} carry the CRLB relative SD, the efficiency and the verdict
+    (issue 17's Done-when); no rerun: only a file check."""
+    import csv
+
+    from validation.crlb_tables import RESULTS
+
+    folders = sorted(p for p in RESULTS.iterdir() if (p / "summary.csv").is_file())
+    assert folders
+    for folder in folders:
+        rows = list(csv.DictReader((folder / "summary.csv").open()))
+        assert rows and all(r["crlb_rel_sd"] and r["efficiency"] and r["crlb_identifiable"] in "01" for r in rows), folder
+        md = (folder / "summary.md").read_text()
+        assert "| CRLB rel. SD | efficiency | check |" in md and "Recovered: " in md, folder
+
+
+def test_restating_a_shipped_study_reproduces_its_figures():
+    """validation.crlb_tables.restate reads back replications.csv: bias and RMSE equal the shipped
+    summary.csv's (restate raises otherwise) and the new columns equal a fresh summarize()."""
+    import csv
+
+    from validation.crlb_tables import RESULTS, restate
+
+    res = restate("quick")
+    shipped = {(float(r["freq"]), r["parameter"]): r for r in csv.DictReader((RESULTS / "quick" / "summary.csv").open())}
+    for freq, sums in res.summaries().items():
+        for s in sums:
+            r = shipped[(freq, f"{s.label}.{s.name}")]
+            assert float(r["crlb_rel_sd"]) == pytest.approx(s.crlb_rel_sd, rel=1e-12)
+            assert float(r["coverage95"]) == pytest.approx(s.coverage, rel=1e-12)
