@@ -40,7 +40,7 @@ import jax
 import jax.numpy as jnp
 
 from estimator.core import at_boundary, masked_wv, scales
-from estimator.criteria import CRITERIA, DEFAULT_CRITERION, choose
+from estimator.criteria import CRITERIA, DEFAULT_CRITERION, choose, dominance, ranking
 from estimator.crlb import crlb
 from estimator.gmwm import fit_core
 from estimator.inference import model_covariance, simulate_wv
@@ -70,12 +70,12 @@ U_QN = ("QN", "WN", "GM", "RW")
 # (name, truth, KF table, N, union). KF units: WN sqrt_q [u/sqrt(Hz)], QN Q [u], GM sqrt_q [u/sqrt(s)]
 # and tau [s], RW sqrt_q [u/sqrt(s)], DR omega [u/s]; f = 100 Hz.
 CASES = (
-    # the harness's selection study (validation.study_inference selection): same truths and union; one
-    # compiled program (union, N) serves every case that shares them, so the cases are grouped by it
-    ("harness WN+RW", "WN+RW", [_H_WN, _H_RW], 2**18, U_HARNESS),
-    ("harness WN+GM+RW", "WN+GM+RW", [_H_WN, _H_GM1, _H_RW], 2**18, U_HARNESS),
+    # Grouped by compiled program (union, N), which every case that shares them reuses.
     # fresh cases: the truth's neighbours
     ("WN+GM+RW", "WN+GM+RW", [{"sqrt_q": 2e-3}, {"sqrt_q": 2e-3, "tau": 10.0}, {"sqrt_q": 2e-4}], 2**18, U_HARNESS),
+    # the harness's selection study (validation.study_inference selection): same truths and union
+    ("harness WN+RW", "WN+RW", [_H_WN, _H_RW], 2**18, U_HARNESS),
+    ("harness WN+GM+RW", "WN+GM+RW", [_H_WN, _H_GM1, _H_RW], 2**18, U_HARNESS),
     ("harness WN+GM+GM+RW", "WN+GM+GM+RW", [_H_WN, _H_GM1, _H_GM2, _H_RW], 2**18, U_HARNESS),
     ("WN+RW", "WN+RW", [{"sqrt_q": 3e-3}, {"sqrt_q": 1e-4}], 2**18, U_DR),
     ("WN+DR", "WN+DR", [{"sqrt_q": 1e-3}, {"omega": 1e-6}], 2**18, U_DR),
@@ -116,7 +116,8 @@ def selection_records(key, u_true, union, n, reps, eq, counts):
     nu = simulate_wv(NoiseModel(layout.components(u_true)), jax.random.split(key, reps), n, levels, False, jnp.inf)
     tau = scales(levels)
     gm_mask = jnp.asarray([k == "GM" for k in layout.kinds])
-    gm_start = jnp.asarray([layout.slices[i][0] + 1 if k == "GM" else 0 for i, k in enumerate(layout.kinds)])
+    # the index of each component's log(beta dt) (GM; any index elsewhere, masked out by gm_mask)
+    gm_beta = jnp.asarray([a for a, _ in layout.slices])  # GM: (log beta dt, log sigma2)
     slow = math.log(1.0 / MIN_GM_TAU_SAMPLES)  # log(beta dt) above this: tau < 2 dt
 
     def one(nu_hat):
@@ -133,7 +134,7 @@ def selection_records(key, u_true, union, n, reps, eq, counts):
             p = jnp.sum(mask[jnp.asarray(layout.owner)])
             trace = 2.0 * jnp.trace(omega @ jac @ sens @ cov)
             edge = at_boundary(layout, u, mask[:, None] * layout.component_wv(u, tau)) & (mask > 0)
-            fast = gm_mask & (mask > 0) & ~edge & (u[gm_start] > slow)
+            fast = gm_mask & (mask > 0) & ~edge & (u[gm_beta] > slow)
             return trace + 2.0 * (p - rank), jnp.any(fast)
 
         opt, disguised = jax.lax.map(per_candidate, (u_c, mask_c), batch_size=8)
@@ -202,6 +203,23 @@ def tallies(entry, cands, n, levels):
 
 
 CRITERIA_STUDIED = tuple(c for c in CRITERIA if c != "bootstrap")
+PRICES = (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 12.5)
+"""Prices c of one effective parameter for the sensitivity table (2: the WIC; 5.0: hq and 12.5: bic at 2^18)."""
+
+
+def price_shares(entry, cands, truth) -> list[float]:
+    """Per price c of :data:`PRICES`: the share of replications whose choice by ``Q + c o / 2``
+    (dominance and white-in-disguise rules applied) is the truth."""
+    p = [count_params(c) for c in cands]
+    names = [f"{i:04d}" for i in range(len(cands))]
+    hits, reps = [0] * len(PRICES), 0
+    for blk in entry["blocks"]:
+        for obj, opt, dis in zip(blk["objective"], blk["optimism"], blk["disguised"], strict=True):
+            reps += 1
+            for k, c in enumerate(PRICES):
+                vals = dominance(p, obj, [q + 0.5 * c * o for q, o in zip(obj, opt, strict=True)])
+                hits[k] += ranking(vals, p, names, dis)[0] == truth
+    return [h / reps for h in hits]
 
 
 def report(cache: str) -> list[str]:
@@ -228,6 +246,16 @@ def report(cache: str) -> list[str]:
         "|---|---:|---|---:|---|---:|" + "---:|" * len(CRITERIA_STUDIED),
     ]
     detail = []
+    sens = [
+        "",
+        "## Sensitivity: share of the truth chosen against the price c of one effective parameter",
+        "",
+        "The criterion `Q + c o / 2`; c = 2 is the WIC, 2 log log N = 5.05 the `hq` and log N = 12.5 the `bic` "
+        "price at N = 2^18 (5.25 and 13.9 at 2^20).",
+        "",
+        "| case | " + " | ".join(f"c = {c:g}" for c in PRICES) + " |",
+        "|---|" + "---:|" * len(PRICES),
+    ]
     for name, spec, kf, n, union in CASES:
         if name not in data:
             continue
@@ -255,7 +283,9 @@ def report(cache: str) -> list[str]:
         ]
         for c in CRITERIA_STUDIED:
             detail.append(f"| `{c}` | " + " | ".join(str(tally[c][i]) for i in shown) + " |")
-    return lines + ["", "## Confusion tables (how many replications chose each candidate; the truth in bold)"] + detail
+        sens.append(f"| {name} | " + " | ".join(f"{v:.0%}" for v in price_shares(entry, cands, truth)) + " |")
+    head = ["", "## Confusion tables (how many replications chose each candidate; the truth in bold)"]
+    return lines + sens + head + detail
 
 
 def main(argv=None) -> None:
