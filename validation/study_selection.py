@@ -234,7 +234,8 @@ def report(cache: str) -> list[str]:
         "weighting. Every replication fits the union of the candidates once (all its sub-models) and ranks the "
         "candidates by each criterion of `estimator.criteria` on the same fits (one Monte Carlo, every criterion). "
         "The white-in-disguise rule (a GM with tau < 2 dt ranks last) and the dominance rule apply to every "
-        "criterion. The binomial SE of a share near 80% at R = 100 is 4%.",
+        "criterion. The binomial SE of a share p is sqrt(p (1 - p) / R): for p = 80%, 8% at R = 25, 5.7% at R = 50 "
+        "and 4% at R = 100.",
         "",
         f"The default criterion is `{DEFAULT_CRITERION}`.",
         "",
