@@ -48,12 +48,28 @@ COVERAGE_CASES = (
 )
 LENGTHS = (2**15, 2**18)
 FREQS = (100.0, 1000.0)
+EXTRA_CASES = (
+    # (name, model, KF table, N, f): issue 17's boundary, drift and three-term cases at one length and rate
+    # each. A KF entry ``None`` is a component whose truth is zero (its log-amplitude at the clamp).
+    ("WN+RW (RW tiny)", "WN+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 1e-5}], 2**15, 100.0),
+    ("WN+RW (RW zero)", "WN+RW", [{"sqrt_q": 1e-3}, None], 2**15, 100.0),
+    ("WN+DR", "WN+DR", [{"sqrt_q": 1e-3}, {"omega": 1e-5}], 2**19, 50.0),
+    ("QN+WN+RW", "QN+WN+RW", [{"Q": 3e-3}, {"sqrt_q": 1e-3}, {"sqrt_q": 3e-4}], 2**15, 100.0),
+    ("QN+WN+RW", "QN+WN+RW", [{"Q": 3e-3}, {"sqrt_q": 1e-3}, {"sqrt_q": 3e-4}], 2**18, 100.0),
+)
 
 
 def true_u(spec: str, kf, freq: float) -> tuple[Layout, jax.Array]:
-    model = NoiseModel.from_continuous(spec, kf, freq)
-    layout = layout_of(model.kinds)
-    return layout, jnp.concatenate([c.to_unconstrained() for c in model.components])
+    """The layout and unconstrained parameters of the truth; a KF entry ``None`` is a component of
+    amplitude zero (its log-amplitude at the clamp, -690: exp(-690) is 1e-300)."""
+    layout = layout_of(spec)
+    filled = [row if row is not None else dict.fromkeys(cls.kf_units, 1.0) for row, cls in zip(kf, layout.classes)]
+    model = NoiseModel.from_continuous(spec, filled, freq)
+    u = jnp.concatenate([c.to_unconstrained() for c in model.components])
+    for row, k in zip(kf, layout.amplitude, strict=True):
+        if row is None:
+            u = u.at[k].set(-690.0)
+    return layout, u
 
 
 @partial(jax.jit, static_argnames=("layout", "n", "reps", "weighting"))
@@ -82,6 +98,17 @@ def coverage_rows(reps: int, weighting: str, seed: int = 0, only: str | None = N
                 dt = time.perf_counter() - t
                 truth = jnp.exp(links(layout, u, freq)[1])
                 rows += _rows(name, n, freq, layout, truth, ci, fits, dt)
+    for extra, (name, spec, kf, n, freq) in enumerate(EXTRA_CASES):
+        if only and name not in only.split(","):
+            continue
+        layout, u = true_u(spec, kf, freq)
+        t = time.perf_counter()
+        fits = _replicate_fits(jax.random.key(1000 * seed + 100 + extra), u, freq, layout, n, reps, weighting)
+        ci = asymptotic_intervals(fits)
+        jax.block_until_ready(ci.kf_low)
+        dt = time.perf_counter() - t
+        truth = jnp.exp(links(layout, u, freq)[1])
+        rows += _rows(name, n, freq, layout, truth, ci, fits, dt)
     return rows
 
 
