@@ -28,7 +28,12 @@ all inside one compiled function; the interval is ``l_hat -/+ z sd*(l)`` with ``
 deviation of the B refitted links (``method="normal"``), or the percentile or basic interval of
 the refitted links. The bootstrap goodness of fit is ``p = (1 + #{Q*_b >= Q}) / (B + 1)``.
 
-A component at its boundary (not supported by the data) has no interval: its entries are NaN.
+A component at its boundary (not supported by the data) gets, from the asymptotic method, the
+one-sided interval ``[0, upper]`` of its amplitude (and of the KF parameter of a one-parameter
+process): the Feldman-Cousins interval of the linearised, constrained problem
+(:mod:`estimator.boundary`), which also widens the interval of an amplitude less than
+``FC_SIGNIFICANCE`` standard errors above zero; its other entries (a GM's correlation time) and
+every bootstrap interval of it are NaN (no interval).
 """
 
 from __future__ import annotations
@@ -43,6 +48,7 @@ from jaxtyping import Array, Bool, Float, PRNGKeyArray
 
 from sim.imu_models import Link, NoiseModel
 
+from .boundary import amplitude_significance, boundary_bounds
 from .core import COV_FLOOR, floor_cov, masked_wv, scales  # noqa: F401  (COV_FLOOR, masked_wv re-exported)
 from .covariance import model_wv_covariance
 from .gmwm import GMWMFit, finish_fit, fit_core, whitening
@@ -140,7 +146,8 @@ class Intervals(eqx.Module):
             order of :func:`link_names` (phi, not its link).
         kf, kf_low, kf_high: the same for the Kalman-filter parameters.
         est_se, kf_se: the standard error on the link scale (log, or log(beta dt) for phi).
-        valid: per component, False where it is at its boundary (its interval is NaN).
+        valid: per component, False where it is at its boundary (its interval is NaN, except
+            the one-sided ``[0, upper]`` of its amplitude from :mod:`estimator.boundary`).
     """
 
     est: Float[Array, "*b p"]
@@ -158,8 +165,8 @@ class Intervals(eqx.Module):
 
     def table(self) -> list[dict[str, dict[str, tuple[float, float] | None]]]:
         """Per component ``{"estimated": {name: (lo, hi)}, "kf": {name: (lo, hi)}}`` (a single fit);
-        ``None`` for a component at its boundary; an upper bound beyond float64 is ``None``
-        (unbounded above)."""
+        ``None`` where there is no interval (NaN: a component at its boundary, but for the ``(0, hi)``
+        of its amplitude); an upper bound beyond float64 is ``None`` (unbounded above)."""
         est_names, kf_names = link_names(self.layout)
         out = [{"estimated": {}, "kf": {}} for _ in self.layout.kinds]
         for group, names, lo, hi in (
@@ -167,13 +174,14 @@ class Intervals(eqx.Module):
             ("kf", kf_names, self.kf_low, self.kf_high),
         ):
             for (i, name), a, b in zip(names, lo.tolist(), hi.tolist(), strict=True):
-                ok = bool(self.valid[i]) and math.isfinite(a) and not math.isnan(b)
+                ok = math.isfinite(a) and not math.isnan(b)  # NaN where there is no interval
                 out[i][group][name] = (a, b if math.isfinite(b) else None) if ok else None
         return out
 
 
-def make_intervals(layout, l_est, se_est, l_kf, se_kf, valid, level, method, lo_hi=None) -> Intervals:
-    """Map ``l -/+ z se`` (or given link-scale bounds ``lo_hi``) back to the parameters."""
+def make_intervals(layout, l_est, se_est, l_kf, se_kf, valid, level, method, lo_hi=None, entry_valid=None) -> Intervals:
+    """Map ``l -/+ z se`` (or given link-scale bounds ``lo_hi``) back to the parameters; the entries
+    of a component that is not ``valid`` are NaN, unless ``entry_valid = (est, kf)`` keeps them."""
     z = jax.scipy.special.ndtri(0.5 + 0.5 * level)
     if lo_hi is None:
         lo_e, hi_e, lo_k, hi_k = l_est - z * se_est, l_est + z * se_est, l_kf - z * se_kf, l_kf + z * se_kf
@@ -181,6 +189,8 @@ def make_intervals(layout, l_est, se_est, l_kf, se_kf, valid, level, method, lo_
         lo_e, hi_e, lo_k, hi_k = lo_hi
     own_e = valid[..., _param_owner(layout, "est")]
     own_k = valid[..., _param_owner(layout, "kf")]
+    if entry_valid is not None:
+        own_e, own_k = own_e | entry_valid[0], own_k | entry_valid[1]
     nan = jnp.nan
     dec = _decreasing(layout)
     a, b = _from_est_links(layout, lo_e), _from_est_links(layout, hi_e)
@@ -278,7 +288,35 @@ def _asymptotic_core(u, nu_hat, tau, pilot_cov, at_boundary, freq, layout, weigh
     whiten = whitening(pilot_cov, weighting)
     cov = model_covariance(layout, u, mask, nu_hat, n, eff)
     l_est, se_est, l_kf, se_kf = asymptotic_links(layout, u, mask, tau, whiten, cov, freq)
-    return make_intervals(layout, l_est, se_est, l_kf, se_kf, ~at_boundary, level, "asymptotic")
+    return boundary_aware(layout, u, mask, nu_hat, tau, whiten, cov, at_boundary, freq, level, l_est, se_est, l_kf, se_kf)
+
+
+def boundary_aware(layout, u, mask, nu_hat, tau, whiten, cov, at_boundary, freq, level, l_est, se_est, l_kf, se_kf):
+    """The delta-method intervals ``l -/+ z se``, with the amplitude of a component at (or within
+    ``FC_SIGNIFICANCE`` standard errors of) its boundary given its Feldman-Cousins interval
+    (:mod:`estimator.boundary`): ``[0, upper]`` at the boundary, the hull of both above it."""
+    z_a, se_a = amplitude_significance(layout, u, mask, nu_hat, tau, whiten, cov)
+    use_e, use_k, flo_e, fhi_e, flo_k, fhi_k, hull_e, hull_k, zero_e, zero_k = boundary_bounds(
+        layout, u, at_boundary, z_a, se_a, freq, level
+    )
+    z = jax.scipy.special.ndtri(0.5 + 0.5 * level)
+
+    def merge(l_hat, se, flo, fhi, use, hull):
+        lo, hi = l_hat - z * se, l_hat + z * se
+        lo = jnp.where(use, jnp.where(hull, jnp.minimum(lo, flo), flo), lo)
+        hi = jnp.where(use, jnp.where(hull, jnp.maximum(hi, fhi), fhi), hi)
+        return lo, hi
+
+    lo_e, hi_e = merge(l_est, se_est, flo_e, fhi_e, use_e, hull_e)
+    lo_k, hi_k = merge(l_kf, se_kf, flo_k, fhi_k, use_k, hull_k)
+    out = make_intervals(
+        layout, l_est, se_est, l_kf, se_kf, ~at_boundary, level, "asymptotic", (lo_e, hi_e, lo_k, hi_k), (use_e, use_k)
+    )
+    return eqx.tree_at(
+        lambda i: (i.est_low, i.kf_low),
+        out,
+        (jnp.where(use_e & zero_e, 0.0, out.est_low), jnp.where(use_k & zero_k, 0.0, out.kf_low)),
+    )
 
 
 def asymptotic_intervals(res: GMWMFit, level: float = 0.95, layout: Layout | None = None) -> Intervals:

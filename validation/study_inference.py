@@ -63,7 +63,9 @@ def true_u(spec: str, kf, freq: float) -> tuple[Layout, jax.Array]:
     """The layout and unconstrained parameters of the truth; a KF entry ``None`` is a component of
     amplitude zero (its log-amplitude at the clamp, -690: exp(-690) is 1e-300)."""
     layout = layout_of(spec)
-    filled = [row if row is not None else dict.fromkeys(cls.kf_units, 1.0) for row, cls in zip(kf, layout.classes)]
+    filled = [
+        row if row is not None else dict.fromkeys(cls.kf_units, 1.0) for row, cls in zip(kf, layout.classes, strict=True)
+    ]
     model = NoiseModel.from_continuous(spec, filled, freq)
     u = jnp.concatenate([c.to_unconstrained() for c in model.components])
     for row, k in zip(kf, layout.amplitude, strict=True):
