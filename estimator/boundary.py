@@ -98,16 +98,30 @@ def _lambda(x, m):
 
 def fc_interval(x: Float[Array, "..."], level: float = 0.95) -> tuple[Array, Array]:
     """The Feldman-Cousins interval ``[L, U]`` (in units of the standard error) of a Gaussian mean
-    ``m >= 0`` observed as ``x ~ N(m, 1)``: the ends of ``{m : lambda(x, m) <= c(m)}``, found by
-    bisection on ``lambda(x, m) - c(m)`` (``c`` interpolated in :func:`fc_table`). Valid for
-    ``x < FC_M_MAX - 6``; elementwise, jit- and vmap-able."""
-    grid, crit = fc_table(float(level))
+    ``m >= 0`` observed as ``x ~ N(m, 1)``: :func:`fc_amplitude_interval` with a unit variance."""
     x = jnp.asarray(x, jnp.float64)
+    return fc_amplitude_interval(x, lambda a: jnp.ones_like(a), level)
 
-    def excess(m):
-        return _lambda(x, m) - jnp.interp(m, grid, crit)
 
-    top = jnp.maximum(x, 0.0)  # lambda(x, .) is least at max(x, 0), where it is <= c
+def fc_amplitude_interval(z, variance, level: float = 0.95) -> tuple[Array, Array]:
+    """The Feldman-Cousins set ``{a >= 0 : lambda(z / s(a), a / s(a)) <= c(a / s(a))}`` of an amplitude
+    observed as ``z ~ N(a, s(a)^2)``, ``s(a)^2 = variance(a)``. Each hypothesis ``a`` is tested with its
+    own standard error, as the inversion of a test must (with the SE at the fit, a larger estimate
+    carries a larger SE, and the sets of small estimates were far too wide). Ends by bisection (``c``
+    interpolated in :func:`fc_table`, its last value beyond); the upper end is ``inf`` where the set
+    does not close within 40 SE (an amplitude known only to within a factor). ``z`` a scalar."""
+    grid, crit = fc_table(float(level))
+    z = jnp.asarray(z, jnp.float64)
+
+    def sd(a):
+        return jnp.sqrt(jnp.maximum(variance(a), 1e-300))
+
+    def excess(a):
+        s = sd(a)
+        return _lambda(z / s, a / s) - jnp.interp(a / s, grid, crit)
+
+    top = jnp.maximum(z, 0.0)  # the constrained estimate, inside the set
+    reach = top + 40.0 * sd(top)
 
     def bisect(lo, hi, inside_low):
         def step(_, b):
@@ -120,26 +134,53 @@ def fc_interval(x: Float[Array, "..."], level: float = 0.95) -> tuple[Array, Arr
         a, c = jax.lax.fori_loop(0, _BISECT, step, (lo, hi))
         return 0.5 * (a + c)
 
-    upper = bisect(top, top + 8.0, True)
-    lower = jnp.where(excess(jnp.zeros_like(x)) <= 0.0, 0.0, bisect(jnp.zeros_like(x), top, False))
+    upper = jnp.where(excess(reach) <= 0.0, jnp.inf, bisect(top, reach, True))
+    lower = jnp.where(excess(jnp.zeros_like(z)) <= 0.0, 0.0, bisect(jnp.zeros_like(z), top, False))
     return lower, upper
 
 
-def amplitude_significance(layout: Layout, u, mask, nu_hat, tau, whiten, cov) -> tuple[Array, Array]:
-    """``(z_a, se_a)`` per component: the unconstrained (linearised) estimate of each amplitude on
-    its linear scale and its GMWM sandwich standard error (module docstring)."""
+def amplitude_intervals(layout: Layout, u, mask, nu_hat, tau, whiten, cov, cov_at, weighting: str, level: float):
+    """``(z_a, se_a, lo_a, hi_a)`` per component: the unconstrained (linearised) estimate of each
+    amplitude on its linear scale, its GMWM sandwich standard error at the fit, and its
+    Feldman-Cousins interval (:func:`fc_amplitude_interval`).
+
+    The variance under a hypothesised amplitude ``a`` (the others at the fit) is the sandwich with
+    ``V(a) = V0 + a V1 + a^2 V2`` (the WV covariance is quadratic in the spectrum, hence in each
+    amplitude: three evaluations of ``cov_at(u)`` give it exactly) and with the weighting that the
+    estimator's pilot would take under ``a``, ``W(a) = whitening(V(a))``: with the fit's own weighting
+    kept, a hypothesis far from the fit is judged by an estimator tuned to another truth, and the sets
+    of a weak random walk never closed."""
+    from .gmwm import whitening  # function-level imports: gmwm and inference import this module's users
+    from .inference import pinv_columns
+
     amp = jnp.asarray(layout.amplitude)
     jac = jax.jacfwd(lambda v: masked_wv(layout, v, tau, mask))(u)
     unit = layout.component_wv(u.at[amp].set(0.0), tau) * mask[:, None]  # K x J, amplitude one
     jac = jac.at[:, amp].set(unit.T)
-    from .inference import pinv_columns  # a function-level import: inference imports this module
 
-    a_pinv = pinv_columns(whiten @ jac)
-    var = a_pinv @ (whiten @ cov @ whiten.T) @ a_pinv.T
-    se = jnp.sqrt(jnp.maximum(jnp.diagonal(var)[amp], 0.0))
+    def variances(w, c):
+        a_pinv = pinv_columns(w @ jac)
+        return jnp.diagonal(a_pinv @ (w @ c @ w.T) @ a_pinv.T)[amp], a_pinv
+
+    var_fit, a_pinv = variances(whiten, cov)
+    se = jnp.sqrt(jnp.maximum(var_fit, 0.0))
     step = a_pinv @ (whiten @ (nu_hat - masked_wv(layout, u, tau, mask)))
     z = jnp.exp(layout.clamp(u)[amp]) + step[amp]
-    return z, se
+    span = jnp.maximum(z, 0.0) + 4.0 * se
+    lo, hi = [], []
+    for k in range(layout.n_components):
+        v0, v1, v2 = (cov_at(u.at[amp[k]].set(jnp.log(t * span[k]))) for t in (0.0, 1.0, 2.0))
+        c2 = (v2 - 2.0 * v1 + v0) / (2.0 * jnp.square(span[k]))
+        c1 = (v1 - v0) / span[k] - c2 * span[k]
+
+        def variance(a, v0=v0, c1=c1, c2=c2, k=k):
+            c = v0 + a * c1 + jnp.square(a) * c2
+            return variances(whitening(c, weighting), c)[0][k]
+
+        lk, hk = fc_amplitude_interval(z[k], variance, level)
+        lo.append(lk)
+        hi.append(hk)
+    return z, se, jnp.stack(lo), jnp.stack(hi)
 
 
 def amplitude_entries(layout: Layout) -> tuple[list[bool], list[bool]]:
@@ -153,7 +194,14 @@ def amplitude_entries(layout: Layout) -> tuple[list[bool], list[bool]]:
     return est, kf
 
 
-def boundary_bounds(layout: Layout, u, at_boundary, z, se, freq, level: float):
+def _owners(layout: Layout) -> tuple[Array, Array]:
+    from .inference import link_names
+
+    est, kf = link_names(layout)
+    return jnp.asarray([i for i, _ in est]), jnp.asarray([i for i, _ in kf])
+
+
+def boundary_bounds(layout: Layout, u, at_boundary, z, se, lo_a, hi_a, freq):
     """Link-scale bounds from the Feldman-Cousins interval of every amplitude, where they apply.
 
     Returns ``(use_est, use_kf, lo_est, hi_est, lo_kf, hi_kf, hull_est, hull_kf, zero_est, zero_kf)``:
@@ -164,13 +212,12 @@ def boundary_bounds(layout: Layout, u, at_boundary, z, se, freq, level: float):
     from .inference import link_names, links  # function-level: inference imports this module
 
     x = z / jnp.where(se > 0, se, 1.0)
-    lo_m, hi_m = fc_interval(jnp.minimum(x, FC_SIGNIFICANCE), level)
-    lo_a, hi_a = lo_m * se, hi_m * se
     amp = jnp.asarray(layout.amplitude)
     weak = (x < FC_SIGNIFICANCE) & (se > 0)
     fc_comp = (at_boundary | weak) & (se > 0)
     l_lo = links(layout, u.at[amp].set(jnp.log(jnp.maximum(lo_a, 1e-300))), freq)
     l_hi = links(layout, u.at[amp].set(jnp.log(jnp.maximum(hi_a, 1e-300))), freq)
+    l_hi = tuple(jnp.where(jnp.isinf(hi_a)[own], jnp.inf, v) for own, v in zip(_owners(layout), l_hi, strict=True))
     est_names, kf_names = link_names(layout)
     amp_est, amp_kf = amplitude_entries(layout)
     own_e = jnp.asarray([i for i, _ in est_names])

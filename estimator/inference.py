@@ -48,11 +48,12 @@ from jaxtyping import Array, Bool, Float, PRNGKeyArray
 
 from sim.imu_models import Link, NoiseModel
 
-from .boundary import amplitude_significance, boundary_bounds
+from .boundary import amplitude_intervals, boundary_bounds
 from .core import COV_FLOOR, floor_cov, masked_wv, scales  # noqa: F401  (COV_FLOOR, masked_wv re-exported)
 from .covariance import model_wv_covariance
 from .gmwm import GMWMFit, finish_fit, fit_core, whitening
 from .layout import Layout, layout_of
+from .trend import trend_covariance
 from .wavelet_variance import tuning_of, wv_core, wv_from_nu
 
 BOOTSTRAP_METHODS = ("normal", "percentile", "basic")
@@ -232,8 +233,10 @@ def model_covariance(layout: Layout, u, mask, nu_hat, n: int, eff: float) -> Flo
         V_ij += 144 kappa_4(Y) nu_i^QN nu_j^QN / max(M_i, M_j) = -1.2 nu_i^QN nu_j^QN / max(M_i, M_j)
 
     (the other processes are Gaussian and independent, so only QN's cumulant enters). Without it
-    the QN intervals were 20% too wide (coverage 98.6% for a nominal 95%). Applied to the classic
-    estimator only (``eff == 1``); the robust estimator's influence function differs.
+    the QN intervals were 20% too wide (coverage 98.6% for a nominal 95%). A linear trend (DR) adds
+    its cross term with the stochastic part, :func:`estimator.trend.trend_covariance` (without it a
+    drift's interval was 100 times too narrow). Both are applied to the classic estimator only
+    (``eff == 1``, no chain, all scales from the first); the robust estimator's influence function differs.
     """
     comps = layout.components(u)
 
@@ -253,6 +256,9 @@ def model_covariance(layout: Layout, u, mask, nu_hat, n: int, eff: float) -> Flo
             if c.wv_fourth_cumulant is not None:
                 nu_c = m * c.theoretical_wv(tau)
                 cov = cov + c.wv_fourth_cumulant * jnp.outer(nu_c, nu_c) / jnp.maximum(n_coef[:, None], n_coef[None, :])
+        for m, c in zip(mask, comps, strict=True):  # a linear trend's cross term with the stochastic part
+            if c.linear_trend:
+                cov = cov + trend_covariance(m * c.theoretical_wv(tau), spectrum, n)
     return floor_cov(cov, nu_hat)
 
 
@@ -288,16 +294,21 @@ def _asymptotic_core(u, nu_hat, tau, pilot_cov, at_boundary, freq, layout, weigh
     whiten = whitening(pilot_cov, weighting)
     cov = model_covariance(layout, u, mask, nu_hat, n, eff)
     l_est, se_est, l_kf, se_kf = asymptotic_links(layout, u, mask, tau, whiten, cov, freq)
-    return boundary_aware(layout, u, mask, nu_hat, tau, whiten, cov, at_boundary, freq, level, l_est, se_est, l_kf, se_kf)
+    cov_at = partial(model_covariance, layout, mask=mask, nu_hat=nu_hat, n=n, eff=eff)
+    return boundary_aware(
+        layout, u, mask, nu_hat, tau, whiten, cov, at_boundary, freq, level, l_est, se_est, l_kf, se_kf, cov_at, weighting
+    )
 
 
-def boundary_aware(layout, u, mask, nu_hat, tau, whiten, cov, at_boundary, freq, level, l_est, se_est, l_kf, se_kf):
+def boundary_aware(
+    layout, u, mask, nu_hat, tau, whiten, cov, at_boundary, freq, level, l_est, se_est, l_kf, se_kf, cov_at, weighting
+):
     """The delta-method intervals ``l -/+ z se``, with the amplitude of a component at (or within
     ``FC_SIGNIFICANCE`` standard errors of) its boundary given its Feldman-Cousins interval
     (:mod:`estimator.boundary`): ``[0, upper]`` at the boundary, the hull of both above it."""
-    z_a, se_a = amplitude_significance(layout, u, mask, nu_hat, tau, whiten, cov)
+    z_a, se_a, lo_a, hi_a = amplitude_intervals(layout, u, mask, nu_hat, tau, whiten, cov, cov_at, weighting, level)
     use_e, use_k, flo_e, fhi_e, flo_k, fhi_k, hull_e, hull_k, zero_e, zero_k = boundary_bounds(
-        layout, u, at_boundary, z_a, se_a, freq, level
+        layout, u, at_boundary, z_a, se_a, lo_a, hi_a, freq
     )
     z = jax.scipy.special.ndtri(0.5 + 0.5 * level)
 
@@ -334,6 +345,10 @@ def asymptotic_intervals(res: GMWMFit, level: float = 0.95, layout: Layout | Non
     if res.objective.ndim == 0:
         return _asymptotic_core(*args, **static)
     in_axes = (0, 0, 0, 0, 0, None if jnp.ndim(res.freq) == 0 else 0)
+    if any(cls.linear_trend for cls in layout.classes):
+        # the trend term holds a J x (N/2) kernel per fit: one fit at a time (lax.map), not a vmapped batch
+        freq = jnp.broadcast_to(res.freq, res.objective.shape)
+        return jax.lax.map(lambda a: _asymptotic_core(*a, **static), (*args[:5], freq))
     return jax.vmap(lambda *a: _asymptotic_core(*a, **static), in_axes=in_axes)(*args)
 
 

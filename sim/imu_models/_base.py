@@ -124,6 +124,10 @@ class NoiseProcess(eqx.Module):
     wv_fourth_cumulant: ClassVar[float | None] = None
     """For a non-Gaussian process, ``144 kappa_4`` of its driving noise (see
     :func:`estimator.inference.model_covariance`); ``None`` for a Gaussian or deterministic one."""
+    linear_trend: ClassVar[bool] = False
+    """True for a deterministic linear trend (DR): its Haar coefficients are a constant ``c_j`` per scale,
+    whose cross term ``2 c_j mean_t W_{j,t}`` with the stochastic part adds to the covariance of the WV
+    (:mod:`estimator.trend`)."""
     kf_positive: ClassVar[tuple[str, ...]] = ()
     """KF parameters that are not amplitudes (GM's tau) and may not be 0 in an IMU specification,
     where a zero amplitude means an absent term."""

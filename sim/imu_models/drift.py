@@ -23,6 +23,7 @@ class Drift(NoiseProcess):
     mu: Float[Array, "*batch"] = eqx.field(converter=as_float)
 
     kind: ClassVar[str] = "DR"
+    linear_trend: ClassVar[bool] = True
     order: ClassVar[int] = 50
     title: ClassVar[str] = "Drift"
     summary: ClassVar[str] = "slowly varying deterministic trend component."
