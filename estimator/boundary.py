@@ -60,7 +60,7 @@ to the hull of the log-scale and the Feldman-Cousins intervals."""
 FC_M_MAX = 16.0
 """The largest ``m = a / se_a`` of the quantile table (the set's upper end for ``x <
 FC_SIGNIFICANCE`` stays below 7.3)."""
-FC_M_STEP = 1.0 / 256.0
+FC_M_STEP = 1.0 / 64.0
 _BISECT = 60
 
 

@@ -10,8 +10,9 @@ what they show from here, so that a number, an interval or a note reads the same
 - :func:`estimated_table`, :func:`kf_table`: the Summary tables (values as ``%.6e``, units with the
   signal's unit for ``◇``, boundary notes, intervals);
 - :func:`ranking_table`, :func:`selection_kf_table`: the rows of ``gmwm select``;
-- :func:`interval_text`: ``[lo, hi]``, or ``[lo, inf)`` for an interval unbounded above (its upper
-  bound beyond float64 is ``null`` in the JSON), or the text for a component at its boundary.
+- :func:`interval_text`: ``[lo, hi]``, ``[0, hi]`` (the one-sided interval of a term at its boundary,
+  :mod:`estimator.boundary`), or ``[lo, inf)`` for an interval unbounded above (its upper bound beyond
+  float64 is ``null`` in the JSON), or the text where there is none.
 
 Pure Python on the JSON objects (plus the estimator's own calls in :func:`fit_with_intervals`):
 no numpy, no web framework, no terminal.
@@ -107,11 +108,13 @@ def fit_with_intervals(
 
 
 def interval_text(ci, missing: str = AT_BOUNDARY) -> str:
-    """``[lo, hi]`` (``%.4e``), ``[lo, inf)`` where the upper bound is ``None`` (unbounded above),
+    """``[lo, hi]`` (``%.4e``), ``[0, hi]`` for a lower bound of exactly 0, ``[lo, inf)`` where the
+    upper bound is ``None`` (unbounded above),
     ``missing`` where there is no interval (``None``: a component at its boundary)."""
     if ci is None:
         return missing
-    return f"[{ci[0]:.4e}, " + ("inf)" if ci[1] is None else f"{ci[1]:.4e}]")
+    low = "[0" if ci[0] == 0.0 else f"[{ci[0]:.4e}"  # the one-sided [0, hi] of a term at its boundary
+    return f"{low}, " + ("inf)" if ci[1] is None else f"{ci[1]:.4e}]")
 
 
 def unit_text(units: dict, name: str, unit: str | None) -> str:

@@ -25,7 +25,8 @@ def run_default(n: int, seed: int) -> int:
     """The main job on the embedded default scene: the static bench carrying the default IMU.
     Simulate its true signals and the known noise; for one gyro and one accelerometer channel print
     the KF table, the theoretical wavelet variance beside the empirical one, then the GMWM fit
-    beside the truth."""
+    beside the truth, with each estimate's 95% interval and, from the Cramér-Rao bound, the
+    parameters this recording cannot identify (:mod:`faces.run_table`)."""
     import jax
     import jax.numpy as jnp
 
@@ -77,19 +78,10 @@ def run_default(n: int, seed: int) -> int:
             f"\nGMWM fit of {model.spec}: objective {float(res.objective):.3f} on {res.dof} dof, "
             f"p-value {float(res.p_value):.3g}, {'converged' if bool(res.converged) else 'NOT converged'}"
         )
-        rows = []
-        for comp, true_kf, est_kf in zip(res.model.components, model.to_continuous(freq), res.kf(), strict=True):
-            for key, value in true_kf.items():
-                est = float(est_kf[key])
-                rows.append(
-                    [
-                        comp.kind,
-                        key,
-                        f"{float(value):.5g}",
-                        f"{est:.5g}",
-                        f"{est / float(value) - 1:+.1%}",
-                        comp.kf_units[key].replace("◇", unit),
-                    ]
-                )
-        print(table(["term", "KF", "true", "estimated", "error", "unit"], rows))
+        from faces.run_table import HEADERS, fit_rows
+
+        rows, notes = fit_rows(res, model, freq, n, unit)
+        print(table(HEADERS, rows))
+        for note in notes:
+            print(note)
     return 0
