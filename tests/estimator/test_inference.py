@@ -121,14 +121,15 @@ def test_asymptotic_intervals_are_calibrated(wn_rw_batch):
     assert bool(jnp.all(ci.kf_low > 0)) and bool(jnp.all(ci.est_low > 0))
 
 
-def test_boundary_component_has_no_interval():
-    """A component at its boundary has no interval (None in the table), the others one around
-    their estimate, above zero."""
+def test_boundary_component_has_one_sided_interval():
+    """A component at its boundary gets the one-sided [0, upper] of its amplitude (issue 17;
+    estimator/boundary.py), the others one around their estimate, above zero."""
     x = GaussMarkov(0.5, 1e-4).simulate(jax.random.key(4), 2**12)
     res = fit(x, "WN+QN", 100.0)
     table = asymptotic_intervals(res).table()
     assert [bool(b) for b in res.at_boundary] == [False, True]
-    assert table[1]["kf"]["Q"] is None and table[0]["kf"]["sqrt_q"] is not None
+    q_lo, q_hi = table[1]["kf"]["Q"]
+    assert q_lo == 0.0 and q_hi is not None and 0.0 < q_hi < math.inf
     lo, hi = table[0]["kf"]["sqrt_q"]
     assert 0 < lo < float(res.kf()[0]["sqrt_q"]) < hi
 
