@@ -344,12 +344,15 @@ def asymptotic_intervals(res: GMWMFit, level: float = 0.95, layout: Layout | Non
     static = dict(layout=layout, weighting=res.weighting, n=res.wv.n, eff=res.wv.eff, level=level)
     if res.objective.ndim == 0:
         return _asymptotic_core(*args, **static)
-    in_axes = (0, 0, 0, 0, 0, None if jnp.ndim(res.freq) == 0 else 0)
-    if any(cls.linear_trend for cls in layout.classes):
-        # the trend term holds a J x (N/2) kernel per fit: one fit at a time (lax.map), not a vmapped batch
-        freq = jnp.broadcast_to(res.freq, res.objective.shape)
-        return jax.lax.map(lambda a: _asymptotic_core(*a, **static), (*args[:5], freq))
-    return jax.vmap(lambda *a: _asymptotic_core(*a, **static), in_axes=in_axes)(*args)
+    # the boundary intervals evaluate the WV covariance 3K + 1 times per fit, the trend term holds a
+    # J x (N/2) kernel: a batch runs in vmapped chunks (lax.map), so that memory stays bounded
+    freq = jnp.broadcast_to(res.freq, res.objective.shape)
+    chunk = 1 if any(cls.linear_trend for cls in layout.classes) else INTERVAL_CHUNK
+    return jax.lax.map(lambda a: _asymptotic_core(*a, **static), (*args[:5], freq), batch_size=chunk)
+
+
+INTERVAL_CHUNK = 16
+"""Fits per vmapped chunk of :func:`asymptotic_intervals` on a batch (one at a time with a drift)."""
 
 
 # ---------------------------------------------------------------------------------------------
