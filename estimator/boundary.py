@@ -30,10 +30,9 @@ Which interval a parameter gets (:func:`boundary_bounds`):
 
 - a component at its boundary: the Feldman-Cousins interval ``[0, U se]`` of its amplitude (before,
   it had none);
-- a component above its boundary with ``x < FC_SIGNIFICANCE``: the hull of the log-scale delta-method
-  interval and the Feldman-Cousins one (each alone undercovers somewhere below 4 standard errors:
-  the log-scale interval by 5-9 points at ``m = 1.5-3``, the switch from one to the other by up to 4;
-  the hull covers 94-96% at every ``m``, see the test);
+- a component above its boundary with ``x < FC_SIGNIFICANCE``: the Feldman-Cousins interval too (the
+  log-scale interval undercovers there in the Gaussian problem, by 5-9 points at ``m = 1.5-3``; the
+  hull of both, :data:`FC_HULL`, over-covered in the GMWM Monte Carlo);
 - ``x >= FC_SIGNIFICANCE``: unchanged (the log-scale interval, which covers there).
 
 The KF parameter of a one-parameter process (WN ``sqrt_q``, QN ``Q``, RW ``sqrt_q``, DR ``omega``) is
@@ -56,6 +55,12 @@ from .layout import Layout
 FC_SIGNIFICANCE = 4.0
 """Below this many standard errors above zero (``x = z_a / se_a``) an amplitude's interval is widened
 to the hull of the log-scale and the Feldman-Cousins intervals."""
+
+FC_HULL = False
+"""Whether an amplitude above its boundary but below ``FC_SIGNIFICANCE`` gets the hull of its log-scale
+and Feldman-Cousins intervals (True) or the latter alone (False, the default: with each hypothesis
+tested at its own SE the hull over-covered, 98.3% against 94.7% for a RW 3 times the tiny case, see
+``results/inference_coverage.md``)."""
 
 FC_M_MAX = 16.0
 """The largest ``m = a / se_a`` of the quantile table (the set's upper end for ``x <
@@ -224,7 +229,7 @@ def boundary_bounds(layout: Layout, u, at_boundary, z, se, lo_a, hi_a, freq):
     own_k = jnp.asarray([i for i, _ in kf_names])
     use_e = jnp.asarray(amp_est) & fc_comp[own_e]
     use_k = jnp.asarray(amp_kf) & fc_comp[own_k]
-    hull_e = use_e & ~at_boundary[own_e]
-    hull_k = use_k & ~at_boundary[own_k]
+    hull_e = use_e & ~at_boundary[own_e] & FC_HULL
+    hull_k = use_k & ~at_boundary[own_k] & FC_HULL
     zero = lo_a <= 0.0
     return use_e, use_k, l_lo[0], l_hi[0], l_lo[1], l_hi[1], hull_e, hull_k, zero[own_e], zero[own_k]
