@@ -13,6 +13,7 @@ module may import it.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
@@ -30,6 +31,28 @@ BOUNDARY_SHARE = 1e-6
 CLAMP_TOL = 1e-9
 """A GM term's ``log(beta dt)`` within this of its clamp (:data:`estimator.layout.LOG_BETA_DT_RANGE`)
 counts as at the clamp: its correlation time is not determined by the data."""
+
+
+CPU_LANE_CHUNK = 4
+"""On the CPU, batches of fits run as a ``lax.map`` over vmapped chunks of this many (see :func:`lane_chunk`)."""
+
+
+def lane_chunk(b: int) -> int:
+    """How many fits of a batch of ``b`` run as one vmapped chunk (the rest in a ``lax.map`` over the
+    chunks, inside the same compiled program): all ``b`` on an accelerator, where the lanes run in
+    parallel; :data:`CPU_LANE_CHUNK` on the CPU, where a vmapped Levenberg-Marquardt batch runs every
+    lane until its slowest one stops and buys no parallelism (measured at N = 1e6: 0.30 s per refit
+    vmapped by 16, 0.22 s one at a time; at N = 2^17 a batch of 200 vmapped whole ran at 0.8x the
+    fits per second of a Python loop of single fits)."""
+    return b if jax.default_backend() != "cpu" else min(b, CPU_LANE_CHUNK)
+
+
+def map_in_chunks(fn, xs, size: int):
+    """``vmap(fn)(xs)`` computed as a ``lax.map`` over vmapped chunks of ``size`` along the leading
+    axis (the whole batch at once when ``size >= len(xs)``); the values are those of ``fn`` on each."""
+    if size >= xs.shape[0]:
+        return jax.vmap(fn)(xs)
+    return jax.lax.map(fn, xs, batch_size=size)
 
 
 def scales(levels: int) -> Float[Array, " J"]:

@@ -16,6 +16,7 @@ integral.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -31,4 +32,51 @@ def model_wv_covariance(difference_spectrum, n: int, levels: int, eff: float = 1
     g0 = jnp.square(scales(levels)) / 16.0 * s_d[0]
     c_mat = integrate_kernels(s_d, n_grid, levels) + jnp.outer(g0, g0) / n_grid
     n_coef = n - scales(levels) + 1.0
+    return 2.0 * c_mat / jnp.maximum(n_coef[:, None], n_coef[None, :]) / eff
+
+
+def model_wv_covariances(difference_spectra, n: int, levels: int, eff: float = 1.0, chunk: int = 2**13):
+    """:func:`model_wv_covariance` of ``C`` models at once, shape (C, J, J): ``difference_spectra(f)``
+    gives the C difference spectra at the frequencies ``f``, shape (C, len(f)).
+
+    The same trapezoid sum on the same grid, ordered for speed: with ``K_j(f) = |H_j(f)|^2 /
+    (4 sin^2(pi f))`` the kernel of level j (the model-free part of ``G_j = K_j S_d``),
+
+        C_ik(model c) = (2 / N) sum_f K_i(f) K_k(f) S_d,c(f)^2,
+
+    so the J (J + 1) / 2 kernel products of a chunk of frequencies are formed once for all C models
+    and contracted with the C squared spectra in one matrix product, instead of C separate kernel
+    evaluations and C products ``G^T G`` (``select`` needs one covariance per candidate: 64 integrals
+    over N / 2 frequencies at N = 1e6). Equal to the one-model sum up to rounding (the terms are
+    summed in another order, and ``sin^2(pi f)`` may round differently by an ulp, which the doubling
+    of ``integrate_kernels`` amplifies by up to 2^J: relative differences of ~1e-11 at J = 18, the
+    one-model sum's own rounding level). Measured on 64 models at N = 1e5 on the 2-core CPU: 5x
+    faster than 64 one-model sums in vmapped groups of 8 (``/tmp`` experiment, loaded machine)."""
+    n_grid = n
+    k_max = (n_grid - 1) // 2  # strictly inside (0, 1/2), as estimator.wavelet_variance.integrate_kernels
+    n_chunks = max(-(-k_max // chunk), 1)
+    k = jnp.arange(1, n_chunks * chunk + 1, dtype=jnp.float64).reshape(n_chunks, chunk)
+    tau = scales(levels)
+    iu, ju = jnp.triu_indices(levels)
+
+    def body(acc, k_c):
+        valid = k_c <= k_max
+        f_c = k_c / n_grid
+        sf2 = jnp.square(jnp.sin(jnp.pi * f_c))
+        rows, sn2 = [], sf2
+        for _ in range(levels):  # sin^2(pi f m), m = 2^(j-1), by doubling (as integrate_kernels)
+            rows.append(sn2)
+            sn2 = 4.0 * sn2 * (1.0 - sn2)
+        kern = jnp.square(jnp.stack(rows, axis=1) / sf2[:, None]) / (tau[None, :] ** 2)  # [chunk, J]
+        pairs = kern[:, iu] * kern[:, ju]  # [chunk, J (J + 1) / 2]
+        s = jnp.where(valid[None, :], difference_spectra(f_c), 0.0)  # [C, chunk]
+        return acc + pairs.T @ jnp.square(s).T, None
+
+    n_models = difference_spectra(jnp.zeros(1)).shape[0]
+    acc, _ = jax.lax.scan(body, jnp.zeros((iu.shape[0], n_models)), k)
+    upper = jnp.zeros((n_models, levels, levels)).at[:, iu, ju].set(acc.T)
+    c_mat = 2.0 * (upper + jnp.swapaxes(upper, 1, 2) - upper * jnp.eye(levels)) / n_grid
+    g0 = jnp.square(tau)[None, :] / 16.0 * difference_spectra(jnp.zeros(1))[:, :1]  # [C, J]: the f = 0 ordinate
+    c_mat = c_mat + g0[:, :, None] * g0[:, None, :] / n_grid
+    n_coef = n - tau + 1.0
     return 2.0 * c_mat / jnp.maximum(n_coef[:, None], n_coef[None, :]) / eff

@@ -33,7 +33,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
 from sim.imu_models import NoiseModel, check_freq
 
-from .core import BOUNDARY_SHARE, at_boundary, components_json, floor_cov, masked_wv  # noqa: F401  (BOUNDARY_SHARE re-exported)
+from .core import BOUNDARY_SHARE, at_boundary, components_json, floor_cov, lane_chunk, map_in_chunks, masked_wv  # noqa: F401  (BOUNDARY_SHARE re-exported)
 from .covariance import model_wv_covariance
 from .gof import gof_p_value
 from .layout import Layout, layout_of
@@ -71,7 +71,8 @@ def _residual(u, args):
     return whiten @ (nu_hat - masked_wv(layout, u, tau, mask))
 
 
-def _level_tables(k: int):
+def _level_lists(k: int):
+    """:func:`_level_tables` as Python lists (static: usable while tracing)."""
     masks = subsets(k)
     index = {m: i for i, m in enumerate(masks)}
     levels = [[i for i, m in enumerate(masks) if sum(m) == size] for size in range(1, k + 1)]
@@ -86,7 +87,51 @@ def _level_tables(k: int):
             subs = [index.get(tuple(b and j != c for j, b in enumerate(m)), -1) if m[c] else -1 for c in range(k)]
             rows.append(subs)
         lv_sub.append(rows)
+    return masks, lv_idx, lv_sub
+
+
+def _level_tables(k: int):
+    masks, lv_idx, lv_sub = _level_lists(k)
     return jnp.asarray(masks), jnp.asarray(lv_idx), jnp.asarray(lv_sub)
+
+
+def _lane_tables(k: int, n_grid: int):
+    """Which Levenberg-Marquardt runs each level of :func:`solve_submodels` needs, as static tables.
+
+    A level's sub-models (``W`` of them, padded by repeating the last) each have ``n_grid`` grid
+    starts and one start per component whose removal leaves a sub-model (the ``s`` components of a
+    size-``s`` sub-model; none at size 1). The other slots of the ``[W, n_grid + k]`` start table are
+    copies of the first grid start and give the same run, so only the distinct runs ("lanes") are
+    solved: ``lanes[level] = [(w, slot), ...]`` padded to a common length by repeating the first,
+    and ``slot_lane[level][w][slot]`` the lane that holds each slot (a copy points at its original).
+    For ``k = 7`` (``select``'s union) this is 1,960 lanes for 2,695 slots; for ``k = 3``, 54 for 63.
+    Returns ``(lane_w, lane_slot, slot_lane)`` of shapes ``[L, n_lanes]``, ``[L, n_lanes]``,
+    ``[L, W, n_grid + k]``."""
+    masks, lv_idx, lv_sub = _level_lists(k)
+    lanes, slot_lane = [], []
+    for idx, subs in zip(lv_idx, lv_sub, strict=True):
+        real = len(dict.fromkeys(idx))  # the padding repeats the level's last sub-model
+        lane, table = [], []
+        for w in range(len(idx)):
+            if w >= real:  # a padded copy of the last sub-model: its original's lanes
+                table.append(list(table[real - 1]))
+                continue
+            row = []
+            for slot in range(n_grid + k):
+                if slot < n_grid or subs[w][slot - n_grid] >= 0:
+                    lane.append((w, slot))
+                    row.append(len(lane) - 1)
+                else:
+                    row.append(row[0])  # a copy of the first grid start
+            table.append(row)
+        assert all(sum(masks[i]) == sum(masks[idx[0]]) for i in idx)
+        lanes.append(lane)
+        slot_lane.append(table)
+    width = max(len(lane) for lane in lanes)
+    lanes = [lane + [lane[0]] * (width - len(lane)) for lane in lanes]
+    lane_w = jnp.asarray([[w for w, _ in lane] for lane in lanes], dtype=jnp.int32)
+    lane_slot = jnp.asarray([[slot for _, slot in lane] for lane in lanes], dtype=jnp.int32)
+    return lane_w, lane_slot, jnp.asarray(slot_lane, dtype=jnp.int32)
 
 
 class _Core(eqx.Module):
@@ -135,6 +180,7 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
     masks, lv_idx, lv_sub = _level_tables(k)
     owner = jnp.asarray(layout.owner)
     grid_u, _, template = grid_starts(layout, nu_hat, whiten, tau, n_starts, grid_tau)
+    lane_w, lane_slot, slot_lane = _lane_tables(k, grid_u.shape[1])
     import optimistix as optx  # imported when traced: a one-shot gmwm process that loads its program never needs it
 
     solver = optx.LevenbergMarquardt(rtol=rtol, atol=rtol)
@@ -170,7 +216,7 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
 
     def level(carry, xs):
         u_fin, obj_fin, conv_fin, steps_fin = carry
-        idx, subs = xs
+        idx, subs, l_w, l_slot, s_lane = xs
         own = grid_u[idx]  # [W, S, p]
         has_sub = subs >= 0
         sub = jnp.maximum(subs, 0)
@@ -179,8 +225,9 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
         emb = jnp.where(has_sub[..., None], emb, own[:, :1, :])
         starts = jnp.concatenate([own, emb], axis=1)
         mask = masks[idx].astype(nu_hat.dtype)
-        run = jax.vmap(jax.vmap(solve, in_axes=(0, None)), in_axes=(0, 0))
-        u, obj, conv, steps = run(starts, mask)
+        # only the distinct runs (lanes) are solved, then laid out again as [W, slots] (_lane_tables)
+        lanes = jax.vmap(solve)(starts[l_w, l_slot], mask[l_w])
+        u, obj, conv, steps = (a[s_lane] for a in lanes)
         obj = jnp.where(jnp.isnan(obj), jnp.inf, obj)
         # among the starts that reach the best objective (to 1e-10), prefer one LM declared converged
         tie = obj <= jnp.min(obj, axis=1, keepdims=True) * (1.0 + 1e-10)
@@ -201,7 +248,7 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
         jnp.zeros(n_masks, bool),
         jnp.zeros(n_masks, jnp.int32),
     )
-    (u, obj, conv, steps), _ = jax.lax.scan(level, init, (lv_idx, lv_sub))
+    (u, obj, conv, steps), _ = jax.lax.scan(level, init, (lv_idx, lv_sub, lane_w, lane_slot, slot_lane))
     u = jax.vmap(layout.sort_gm)(u)
     return _Core(u, obj, conv, steps)
 
@@ -333,7 +380,17 @@ def _fit_series(x, layout, freq, robust, c, delivered, weighting, levels, n_star
 
 
 _fit_one = eqx.filter_jit(_fit_series)
-_fit_batch = eqx.filter_jit(jax.vmap(_fit_series, in_axes=(0,) + (None,) * 10))
+
+
+@eqx.filter_jit
+def _fit_batch(xs, layout, freq, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol, chunk: int):
+    """``vmap(_fit_series)`` over the rows of ``xs``, in vmapped chunks of ``chunk`` series inside one
+    ``lax.map`` (:func:`estimator.core.lane_chunk`: the whole batch on an accelerator)."""
+
+    def one(x):
+        return _fit_series(x, layout, freq, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol)
+
+    return map_in_chunks(one, xs, chunk)
 
 
 def _prepare(model, freq, n, levels, robust, eff, weighting, n_starts):
@@ -403,11 +460,26 @@ def fit_many(
     rtol: float = 1e-8,
 ) -> GMWMFit:
     """:func:`fit` for a batch of series of one length, shape (B, N), as one compiled, vmapped
-    computation; every field of the result has a leading batch dimension."""
+    computation (on the CPU, vmapped chunks of :data:`estimator.core.CPU_LANE_CHUNK` series in a
+    ``lax.map``: a whole-batch vmap waits at every Levenberg-Marquardt step for the batch's slowest
+    lane); every field of the result has a leading batch dimension."""
     xs = jnp.asarray(xs)
     if xs.ndim != 2:
         raise ValueError(f"fit_many expects a (batch, N) array of series, got shape {tuple(xs.shape)}")
     if not bool(jnp.all(jnp.isfinite(xs))):
         raise ValueError("the batch of series has non-finite values")
     f, layout, levels, c, delivered = _prepare(model, freq, xs.shape[1], levels, robust, eff, weighting, n_starts)
-    return _fit_batch(xs.astype(jnp.float64), layout, f, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol)
+    return _fit_batch(
+        xs.astype(jnp.float64),
+        layout,
+        f,
+        robust,
+        c,
+        delivered,
+        weighting,
+        levels,
+        n_starts,
+        max_steps,
+        rtol,
+        lane_chunk(xs.shape[0]),
+    )

@@ -43,8 +43,8 @@ from jaxtyping import Array, Bool, Float, PRNGKeyArray
 
 from sim.imu_models import Link, NoiseModel
 
-from .core import COV_FLOOR, floor_cov, masked_wv, scales  # noqa: F401  (COV_FLOOR, masked_wv re-exported)
-from .covariance import model_wv_covariance
+from .core import COV_FLOOR, floor_cov, lane_chunk, map_in_chunks, masked_wv, scales  # noqa: F401  (COV_FLOOR, masked_wv re-exported)
+from .covariance import model_wv_covariance, model_wv_covariances
 from .gmwm import GMWMFit, finish_fit, fit_core, whitening
 from .layout import Layout, layout_of
 from .wavelet_variance import tuning_of, wv_core, wv_from_nu
@@ -235,15 +235,37 @@ def model_covariance(layout: Layout, u, mask, nu_hat, n: int, eff: float) -> Flo
         first = layout.first_level - 1
         cov = model_wv_covariance(layout.difference_spectrum(u, mask), n, levels + first, eff)[first:, first:]
         return cov + jnp.diag(jnp.square(COV_FLOOR * nu_hat))
-    cov = model_wv_covariance(spectrum, n, levels, eff)
+    return _non_gaussian_and_floor(layout, u, mask, model_wv_covariance(spectrum, n, levels, eff), nu_hat, n, eff)
+
+
+def _non_gaussian_and_floor(layout: Layout, u, mask, cov, nu_hat, n: int, eff: float):
+    """The Gaussian covariance ``cov`` plus QN's fourth-cumulant term and the floor (see :func:`model_covariance`)."""
+    comps = layout.components(u)
     if eff == 1.0:
-        tau = scales(levels)
+        tau = scales(nu_hat.shape[0])
         n_coef = n - tau + 1.0
         for m, c in zip(mask, comps, strict=True):  # each non-Gaussian process (QN) by its own cumulant
             if c.wv_fourth_cumulant is not None:
                 nu_c = m * c.theoretical_wv(tau)
                 cov = cov + c.wv_fourth_cumulant * jnp.outer(nu_c, nu_c) / jnp.maximum(n_coef[:, None], n_coef[None, :])
     return floor_cov(cov, nu_hat)
+
+
+def model_covariances(layout: Layout, us, masks, nu_hat, n: int, eff: float) -> Float[Array, "C J J"]:
+    """:func:`model_covariance` of C sub-models (``us`` C x p, ``masks`` C x K) at once: the spectral
+    integrals of all C in one pass over the frequencies (:func:`estimator.covariance.model_wv_covariances`),
+    equal to C calls up to rounding. A chain-aware or scale-range layout takes C calls."""
+    if layout.chain is not None or layout.first_level != 1:
+        return jax.lax.map(lambda a: model_covariance(layout, a[0], a[1], nu_hat, n, eff), (us, masks))
+
+    def spectra(f):
+        def one(u, mask):
+            return sum(m * c.difference_spectrum(f) for m, c in zip(mask, layout.components(u), strict=True))
+
+        return jax.vmap(one)(us, masks)
+
+    gauss = model_wv_covariances(spectra, n, nu_hat.shape[0], eff)
+    return jax.vmap(lambda u, m, c: _non_gaussian_and_floor(layout, u, m, c, nu_hat, n, eff))(us, masks, gauss)
 
 
 def pinv_columns(a: Float[Array, "J p"], rcond: float = 1e-10) -> Float[Array, "p J"]:
@@ -337,10 +359,9 @@ def simulate_wv(model: NoiseModel, keys: PRNGKeyArray, n: int, levels: int, robu
 
 
 def refit_batch_size(b: int) -> int:
-    """How many refits run as one vmapped chunk: all B on an accelerator; 4 on the CPU, where a
-    vmapped Levenberg-Marquardt batch runs until its slowest member and buys no parallelism
-    (measured at N = 1e6: 0.30 s per refit vmapped by 16, 0.22 s one at a time)."""
-    return b if jax.default_backend() != "cpu" else min(b, 4)
+    """How many refits run as one vmapped chunk: :func:`estimator.core.lane_chunk` (all B on an
+    accelerator; 4 on the CPU, where a vmapped Levenberg-Marquardt batch buys no parallelism)."""
+    return lane_chunk(b)
 
 
 def refit_wv(
@@ -363,9 +384,7 @@ def refit_wv(
     def one(nu):
         return fit_core(nu, tau, layout, weighting, n_starts, max_steps, rtol, n, eff)
 
-    if size >= nu_star.shape[0]:
-        return jax.vmap(one)(nu_star)
-    return jax.lax.map(one, nu_star, batch_size=size)
+    return map_in_chunks(one, nu_star, size)
 
 
 def fits_of_wv(

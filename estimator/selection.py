@@ -57,7 +57,7 @@ from .gof import gof_p_value
 from .inference import (
     asymptotic_links,
     link_names,
-    model_covariance,
+    model_covariances,
     refit_wv,
     simulate_wv,
 )
@@ -276,21 +276,22 @@ def pick_fits(layout: Layout, u_all, obj_all, nu_hat, tau, whiten, eq, counts):
 def candidates_core(u_all, obj_all, nu_hat, tau, whiten, freq, layout, eq, counts, n, eff, level):
     u_c, obj_c, mask_c = pick_fits(layout, u_all, obj_all, nu_hat, tau, whiten, jnp.asarray(eq), jnp.asarray(counts))
     full = jnp.ones(layout.n_components)
-    cov_union = model_covariance(layout, u_all[-1], full, nu_hat, n, eff)
+    # the union's covariance and every candidate's own, all in one pass over the frequencies
+    covs = model_covariances(layout, jnp.vstack([u_c, u_all[-1:]]), jnp.vstack([mask_c, full[None, :]]), nu_hat, n, eff)
+    cov_union = covs[-1]
     omega = whiten.T @ whiten
 
     def per_candidate(args):
-        u, obj, mask = args
+        u, obj, mask, own_cov = args
         jac = jax.jacfwd(lambda v: masked_wv(layout, v, tau, mask))(u)
         p_value, _ = gof_p_value(obj, jac, whiten, cov_union)
         sens, rank = objective_sensitivity(layout, u, mask, nu_hat, tau, whiten)
         p = jnp.sum(mask[jnp.asarray(layout.owner)])
         trace = 2.0 * jnp.trace(omega @ jac @ sens @ cov_union)
-        own_cov = model_covariance(layout, u, mask, nu_hat, n, eff)
         lk = asymptotic_links(layout, u, mask, tau, whiten, own_cov, freq)
         return p_value, trace, 2.0 * (p - rank), _boundary(layout, u, tau, mask), lk
 
-    p_value, trace, charge, edge, lk = jax.lax.map(per_candidate, (u_c, obj_c, mask_c), batch_size=8)
+    p_value, trace, charge, edge, lk = jax.lax.map(per_candidate, (u_c, obj_c, mask_c, covs[:-1]), batch_size=8)
     z = jax.scipy.special.ndtri(0.5 + 0.5 * level)
     return dict(
         u=u_c, objective=obj_c, mask=mask_c, p_value=p_value, trace=trace, charge=charge, at_boundary=edge, links=lk, z=z
@@ -354,11 +355,14 @@ def select(
     n_starts: int = 4,
     max_steps: int = 64,
     rtol: float = 1e-8,
+    progress=None,
 ) -> Selection:
     """Rank ``candidates`` (model strings; default every subset of {WN, QN, RW, DR, up to
     ``max_gm`` GM}) fitted to a series (or its wavelet variance) by the WIC; see the module
     docstring. ``criterion="bootstrap"`` estimates the optimism from ``b`` parametric-bootstrap
-    replications of the union (seeded by ``key``: the result is reproducible)."""
+    replications of the union (seeded by ``key``: the result is reproducible). ``progress`` (a
+    callable taking a line, e.g. a :class:`faces.progress.Stages` bar's ``step``) hears each of the
+    three stages: the union's fit, the candidates' criteria, and (bootstrap only) the replications."""
     check_freq(freq)
     if criterion not in CRITERIA:
         raise ValueError(f"criterion must be one of {CRITERIA}, got {criterion!r}")
@@ -387,13 +391,17 @@ def select(
     eq = equivalent_masks(union, cands)
     f = jnp.asarray(freq, dtype=jnp.float64)
     counts = tuple(tuple(float(cand.count(k)) for k in PROCESSES) for cand in cands)
+    say = progress if progress is not None else (lambda line: None)
+    say(f"fitting the union {'+'.join(union)} ({2**layout.n_components - 1} sub-models), N = {wv.n}")
     # the union's fit (all its sub-models) is the estimator's own compiled core, shared with gmwm fit
     core, whiten, _ = fit_core(wv.nu2, wv.scales, layout, weighting, n_starts, max_steps, rtol, wv.n, wv.eff)
+    say(f"criteria of {len(cands)} candidates")
     out = candidates_core(core.u, core.objective, wv.nu2, wv.scales, whiten, f, layout, eq, counts, wv.n, wv.eff, level)
     trace = out["trace"]
     if criterion == "bootstrap":
         if isinstance(key, int):
             key = jax.random.key(key)
+        say(f"bootstrap optimism, {b} replications")
         trace = _bootstrap_optimism(
             key,
             core.u[-1],

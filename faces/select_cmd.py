@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         cands = ["+".join(k) for k in parse_candidates(args.candidates)]  # bad terms fail before the file is read
     from faces.progress import Stages
 
-    bar = Stages("gmwm select", 3)
+    bar = Stages("gmwm select", 4 + (args.criterion == "bootstrap"))
     bar.step(f"reading {args.file}")
     values = read_input_array(args)  # float64 numpy: one copy into JAX, no Python list
 
@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     from estimator.selection import select
 
     what = f"{len(cands)} candidates" if cands is not None else f"the default candidates (max {args.max_gm} GM)"
-    bar.step(f"fitting {what} to N = {values.shape[0]}, {args.criterion} criterion")
+    bar.step(f"wavelet variance of {what}, N = {values.shape[0]}, {args.criterion} criterion")
     sel = select(
         jnp.asarray(values),
         args.freq,
@@ -97,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
         eff=args.eff,
         weighting=args.weighting,
         levels=args.levels,
+        progress=bar.step,
     )
     obj = sel.to_dict() | {"file": str(args.file), "column": args.column}
     from estimator.chain import lag_one, output_filter_note
