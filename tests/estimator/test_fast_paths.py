@@ -66,8 +66,8 @@ def test_select_reports_its_stages():
 @pytest.mark.parametrize("n", [2**12, 12345, 40000])
 def test_covariances_of_many_models_equal_one_at_a_time(n):
     """estimator.inference.model_covariances (one pass over the frequencies for all sub-models)
-    against model_covariance called per sub-model, QN's cumulant term included: equal to 1e-10 (the sums round differently; see
-    estimator.covariance.model_wv_covariances)."""
+    against model_covariance called per sub-model, QN's cumulant term included: equal to 1e-10
+    (the sums round differently; see estimator.covariance.model_wv_covariances)."""
     from estimator.inference import model_covariance, model_covariances
     from estimator.layout import layout_of
 
