@@ -49,8 +49,9 @@ def lane_chunk(b: int) -> int:
 
 def map_in_chunks(fn, xs, size: int):
     """``vmap(fn)(xs)`` computed as a ``lax.map`` over vmapped chunks of ``size`` along the leading
-    axis (the whole batch at once when ``size >= len(xs)``); the values are those of ``fn`` on each."""
-    if size >= xs.shape[0]:
+    axis of ``xs`` (an array or a pytree of arrays; the whole batch at once when ``size`` is at least its
+    length); the values are those of ``fn`` on each."""
+    if size >= jax.tree.leaves(xs)[0].shape[0]:
         return jax.vmap(fn)(xs)
     return jax.lax.map(fn, xs, batch_size=size)
 

@@ -143,19 +143,26 @@ class _Core(eqx.Module):
     num_steps: Int[Array, " M"]
 
 
+def pilot_start(layout: Layout, nu_hat, tau, n: int, eff: float) -> Float[Array, " p"]:
+    """The pilot fit of :func:`pilot_covariance`: the full model's best grid point (unconstrained
+    parameters) under the chi-square variances ``2 nu_hat^2 / eta_j``."""
+    eta = jnp.maximum((n - tau + 1.0) / tau, 1.0) * eff
+    grid_u, _, _ = grid_starts(layout, nu_hat, jnp.diag(jnp.sqrt(eta / 2.0) / nu_hat), tau, 1)
+    return grid_u[-1, 0]
+
+
 def pilot_covariance(layout: Layout, nu_hat, tau, n: int, eff: float) -> Float[Array, "J J"]:
     """The weighting's covariance: the model covariance of nu_hat (:mod:`estimator.covariance`) at a
     pilot fit, the best grid point of the full model under the chi-square variances
     ``2 nu_hat^2 / eta_j`` (the two-step GMM estimator: the weights are a fixed function of the data,
     not of the parameters being fitted)."""
-    eta = jnp.maximum((n - tau + 1.0) / tau, 1.0) * eff
-    grid_u, _, _ = grid_starts(layout, nu_hat, jnp.diag(jnp.sqrt(eta / 2.0) / nu_hat), tau, 1)
+    u0 = pilot_start(layout, nu_hat, tau, n, eff)
     if layout.chain is None and layout.first_level == 1:
-        pilot = NoiseModel(layout.components(grid_u[-1, 0]))
+        pilot = NoiseModel(layout.components(u0))
         cov = model_wv_covariance(pilot.difference_spectrum, n, tau.shape[0], eff)
     else:  # through the chain's output spectrum, and/or at the scales 2^first_level.. only
         first = layout.first_level - 1
-        cov = model_wv_covariance(layout.difference_spectrum(grid_u[-1, 0]), n, tau.shape[0] + first, eff)
+        cov = model_wv_covariance(layout.difference_spectrum(u0), n, tau.shape[0] + first, eff)
         cov = cov[first:, first:]
     return floor_cov(cov, nu_hat)  # finite weights also for a noiseless series (estimator.core.COV_FLOOR)
 

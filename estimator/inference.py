@@ -45,7 +45,7 @@ from sim.imu_models import Link, NoiseModel
 
 from .core import COV_FLOOR, floor_cov, lane_chunk, map_in_chunks, masked_wv, scales  # noqa: F401  (COV_FLOOR, masked_wv re-exported)
 from .covariance import model_wv_covariance, model_wv_covariances
-from .gmwm import GMWMFit, finish_fit, fit_core, whitening
+from .gmwm import GMWMFit, finish_fit, fit_core, pilot_start, solve_submodels, whitening
 from .layout import Layout, layout_of
 from .wavelet_variance import tuning_of, wv_core, wv_from_nu
 
@@ -380,11 +380,27 @@ def refit_wv(
     starts, every sub-model, Levenberg-Marquardt) over a batch of wavelet variances: vmapped,
     in chunks of ``batch_size`` (default :func:`refit_batch_size`) inside one ``lax.map``."""
     size = refit_batch_size(nu_star.shape[0]) if batch_size is None else batch_size
+    if layout.chain is not None or layout.first_level != 1:
 
-    def one(nu):
-        return fit_core(nu, tau, layout, weighting, n_starts, max_steps, rtol, n, eff)
+        def one(nu):
+            return fit_core(nu, tau, layout, weighting, n_starts, max_steps, rtol, n, eff)
 
-    return map_in_chunks(one, nu_star, size)
+        return map_in_chunks(one, nu_star, size)
+    # fit_core's pilot weighting, with the B spectral integrals in one pass over the frequencies
+    # (estimator.covariance.model_wv_covariances): at N = 1e6 a one-model integral is a large part of a refit
+    u0 = jax.vmap(lambda nu: pilot_start(layout, nu, tau, n, eff))(nu_star)
+
+    def spectra(f):
+        return jax.vmap(lambda u: NoiseModel(layout.components(u)).difference_spectrum(f))(u0)
+
+    covs = jax.vmap(floor_cov)(model_wv_covariances(spectra, n, tau.shape[0], eff), nu_star)
+
+    def solve(args):
+        nu, cov = args
+        whiten = whitening(cov, weighting)
+        return solve_submodels(nu, tau, whiten, layout, n_starts, max_steps, rtol), whiten, cov
+
+    return map_in_chunks(solve, (nu_star, covs), size)
 
 
 def fits_of_wv(

@@ -84,3 +84,23 @@ def test_covariances_of_many_models_equal_one_at_a_time(n):
     for i in range(us.shape[0]):
         one = model_covariance(layout, us[i], masks[i], nu_hat, n, 1.0)
         assert jnp.allclose(many[i], one, rtol=1e-10, atol=0.0), i
+
+
+def test_bootstrap_refits_with_shared_integrals_equal_the_core():
+    """refit_wv (the B pilot integrals in one pass, then the sub-model fits in chunks) against the
+    estimator's fit_core on each wavelet variance: the same weighting and fits (to 1e-9)."""
+    from estimator.core import scales
+    from estimator.gmwm import fit_core
+    from estimator.inference import refit_wv
+    from estimator.layout import layout_of
+
+    model = NoiseModel.from_continuous("WN+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 1e-4}], 100.0)
+    xs = jax.vmap(lambda k: model.simulate(k, 2**11))(jax.random.split(jax.random.key(9), 5))
+    nus = jnp.stack([fit(x, "WN+RW", 100.0).wv.nu2 for x in xs])
+    layout, tau, n = layout_of("WN+RW"), scales(nus.shape[1]), 2**11
+    core, whiten, cov = refit_wv(nus, tau, layout, "diag", n, 1.0)
+    for i in range(nus.shape[0]):
+        one, w1, c1 = fit_core(nus[i], tau, layout, "diag", 4, 64, 1e-8, n, 1.0)
+        assert jnp.allclose(cov[i], c1, rtol=1e-10, atol=0.0)
+        assert jnp.allclose(core.objective[i], one.objective, rtol=1e-9)
+        assert jnp.allclose(core.u[i], one.u, rtol=1e-8, atol=1e-10)
