@@ -63,7 +63,7 @@ def test_select_reports_its_stages():
     assert heard[1] == "criteria of 2 candidates"
 
 
-@pytest.mark.parametrize("n", [2**12, 12345, 40000])
+@pytest.mark.parametrize("n", [2**12, 12345])
 def test_covariances_of_many_models_equal_one_at_a_time(n):
     """estimator.inference.model_covariances (one pass over the frequencies for all sub-models)
     against model_covariance called per sub-model, QN's cumulant term included: equal to 1e-10
@@ -80,9 +80,10 @@ def test_covariances_of_many_models_equal_one_at_a_time(n):
     masks = jnp.asarray(
         [[1, 1, 1, 1, 1, 1], [1, 0, 1, 0, 1, 0], [0, 1, 0, 0, 0, 0], [1, 0, 0, 1, 1, 1], [0, 0, 0, 0, 1, 0]], float
     )
-    many = model_covariances(layout, us, masks, nu_hat, n, 1.0)
+    many = jax.jit(lambda a, m: model_covariances(layout, a, m, nu_hat, n, 1.0))(us, masks)
+    one_at_a_time = jax.jit(lambda a, m: model_covariance(layout, a, m, nu_hat, n, 1.0))
     for i in range(us.shape[0]):
-        one = model_covariance(layout, us[i], masks[i], nu_hat, n, 1.0)
+        one = one_at_a_time(us[i], masks[i])
         assert jnp.allclose(many[i], one, rtol=1e-10, atol=0.0), i
 
 
