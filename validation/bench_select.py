@@ -7,7 +7,8 @@ tracing + compile + run; warm = best of ``--repeat`` further calls): the wavelet
 GMWM fit of the union of the candidates (``WN+QN+RW+DR`` and ``--max-gm`` GM terms: the core
 that fits every sub-model, in order of size, by Levenberg-Marquardt), and ``select`` itself
 (the same core, then every candidate's criterion). Aim (issue 18): ``select`` at most 10 s warm
-at N = 1e6 on the CPU.
+at N = 1e6 on the CPU. The same ``select`` against a previous tree, in one run:
+``python -m validation.bench_against_tree --cases select``.
 """
 
 from __future__ import annotations
