@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
             chain = as_operator(load_chain(args.chain, args.column), args.freq)  # checked before the file is read
     from faces.progress import Stages
 
-    bar = Stages("gmwm select", 3)
+    bar = Stages("gmwm select", 4 + (args.criterion == "bootstrap"))
     bar.step(f"reading {args.file}")
     values = read_input_array(args)  # float64 numpy: one copy into JAX, no Python list
     if chain is not None:
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     from estimator.selection import select
 
     what = f"{len(cands)} candidates" if cands is not None else f"the default candidates (max {args.max_gm} GM)"
-    bar.step(f"fitting {what} to N = {values.shape[0]}, {args.criterion} criterion")
+    bar.step(f"wavelet variance of {what}, N = {values.shape[0]}, {args.criterion} criterion")
     sel = select(
         jnp.asarray(values),
         args.freq,
@@ -133,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
         levels=args.levels,
         chain=chain,
         scales=args.scales,
+        progress=bar.step,
     )
     obj = sel.to_dict() | {"file": str(args.file), "column": args.column}
     if args.scales is not None or chain is not None:
