@@ -254,6 +254,10 @@ def model_covariance(layout: Layout, u, mask, nu_hat, n: int, eff: float) -> Flo
 def _non_gaussian_and_floor(layout: Layout, u, mask, cov, nu_hat, n: int, eff: float):
     """The Gaussian covariance ``cov`` plus QN's fourth-cumulant term and the floor (see :func:`model_covariance`)."""
     comps = layout.components(u)
+
+    def spectrum(f):
+        return sum(m * c.difference_spectrum(f) for m, c in zip(mask, comps, strict=True))
+
     if eff == 1.0:
         tau = scales(nu_hat.shape[0])
         n_coef = n - tau + 1.0
