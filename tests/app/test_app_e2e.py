@@ -196,6 +196,7 @@ def _kalibr(text: str) -> dict:
     return yaml.safe_load(text)
 
 
+@pytest.mark.slow  # 30-70 s on 2 cores: run with pytest -m slow (suite time)
 def test_library_fit_equals_cli(page, server, tmp_path):
     page.select_option("#lib_name", GRADE)
     page.wait_for_function(

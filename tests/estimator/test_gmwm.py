@@ -41,8 +41,8 @@ def _simulate(spec, kf, freq, n, reps, seed=0):
 
 @pytest.mark.parametrize(
     "case",
-    # the five-parameter and the lone-GM cases cost 55-85 s on 2 cores: slow studies (pytest -m slow)
-    [pytest.param(c, marks=pytest.mark.slow) if c in ("WN+GM+GM+RW", "GM") else c for c in RECOVERY],
+    # the five-parameter, the lone-GM and WN+GM+RW cases cost 55-85 s on 2 cores: slow studies (pytest -m slow)
+    [pytest.param(c, marks=pytest.mark.slow) if c in ("WN+GM+GM+RW", "GM", "WN+GM+RW") else c for c in RECOVERY],
 )
 def test_recovery_of_kf_parameters(case):
     """The KF parameters come back without detectable bias. Tolerance, on the log scale:
@@ -83,6 +83,7 @@ def test_order_of_terms_and_repeated_runs_give_the_same_fit(gm_series):
     assert float(a.objective) == float(b.objective) == float(c.objective)
 
 
+@pytest.mark.slow  # 30-70 s on 2 cores: run with pytest -m slow (suite time)
 def test_superset_never_fits_worse(gm_series):
     """Every sub-model's objective is >= the full model's, both inside one fit and across
     separate fits of the smaller models (to 1e-9 relative: the embedded start differs from the
@@ -95,6 +96,7 @@ def test_superset_never_fits_worse(gm_series):
         assert float(full.objective) <= float(small.objective) * (1 + 1e-9)
 
 
+@pytest.mark.slow  # 30-70 s on 2 cores: run with pytest -m slow (suite time)
 def test_gm_terms_are_ordered_by_correlation_time():
     spec, kf, freq, n, _ = RECOVERY["WN+GM+GM+RW"]
     # the KF table lists the long GM first: the fit must still report the short one first

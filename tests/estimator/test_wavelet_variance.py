@@ -55,6 +55,7 @@ def exact_wv_from_integers(k, levels, step_bits):
     return jnp.stack(out)
 
 
+@pytest.mark.slow  # 30-70 s on 2 cores: run with pytest -m slow (suite time)
 def test_accelerometer_stress_series_exact():
     # 9.8125 m/s^2 + ~1e-4 m/s^2 noise (k ~ 1700 steps of 2^-24): the pyramid on the centred
     # series must stay within 1e-12 of the exact value (validation/bench_wv.py shows the raw

@@ -58,6 +58,7 @@ def _same(a, b):
         assert abs(w1 / w2 - 1) < 1e-10 and abs(r1 / r2 - 1) < 1e-10
 
 
+@pytest.mark.slow  # 30-70 s on 2 cores: run with pytest -m slow (suite time)
 def test_sharded_over_four_host_devices(reference):
     tmp, ref = reference
     p = _gmwm(["--out", str(tmp / "four"), "--shard"], 4, tmp)
@@ -66,6 +67,7 @@ def test_sharded_over_four_host_devices(reference):
     _same(_estimates(tmp / "four"), ref)
 
 
+@pytest.mark.slow  # 30-70 s on 2 cores: run with pytest -m slow (suite time)
 def test_two_processes_with_jax_distributed(reference):
     tmp, ref = reference
     port = _free_port()

@@ -96,6 +96,7 @@ def test_coverage_among_replications_with_an_interval():
     assert s.coverage_se == pytest.approx(math.sqrt(2 / 9 / 3))
 
 
+@pytest.mark.slow  # 30-70 s on 2 cores: run with pytest -m slow (suite time)
 def test_batching_does_not_change_the_results():
     """Replication r draws from fold_in(root, r) whatever the batch it falls in: one batch of 6
     and three batches of 2 (batch_elements = 2 x 1024 samples) fit the same series. The batch
