@@ -45,13 +45,9 @@ R_CPU, R_WALL = 4.9, 4.9
 
 
 def write_recording(path: Path, n: int, seed: int = 18) -> None:
-    """A WN+RW gyro at 100 Hz (sqrt_q 1e-3 /sqrt(Hz) white noise, random walk), as CSV."""
-    import numpy as np
-
-    rng = np.random.default_rng(seed)
-    x = 1e-2 * rng.standard_normal(n) + np.cumsum(1e-4 * rng.standard_normal(n))
-    y = rng.standard_normal(n)
-    np.savetxt(path, np.c_[np.arange(n) / 100.0, x, y], delimiter=",", header="time,gyro_x,gyro_y", comments="", fmt="%.9g")
+    """A WN+RW gyro at 100 Hz (sqrt_q 1e-3 /sqrt(Hz) white noise, random walk), as CSV: written by
+    ``faces/stage_timer.py write`` (numpy's writer, at the edge where files are written)."""
+    subprocess.run([sys.executable, str(STAGE_TIMER), "write", str(path), str(n), str(seed)], check=True)
 
 
 def _run(tree: Path, file: Path, cache: Path, extra_path: str = "") -> tuple[float, float, str]:
@@ -70,32 +66,7 @@ def _run(tree: Path, file: Path, cache: Path, extra_path: str = "") -> tuple[flo
     return wall, cpu, proc.stdout
 
 
-STAGE_SCRIPT = r"""
-import json, sys, time
-t_first = time.time()
-marks = [("start", time.perf_counter(), time.process_time())]
-def mark(name):
-    marks.append((name, time.perf_counter(), time.process_time()))
-import numpy
-mark("import numpy")
-import jax
-mark("import jax (ml_dtypes, jaxlib)")
-import faces.cli, faces.fit_cmd, faces.progress, estimator, sim.imu_models
-mark("import estimator, faces (equinox, ...)")
-step = faces.progress.Stages.step
-def patched(self, what):
-    mark(what.split(" ")[0])
-    step(self, what)
-faces.progress.Stages.step = patched
-import builtins, io, contextlib
-out = io.StringIO()
-with contextlib.redirect_stdout(out):
-    code = faces.cli.main(sys.argv[1:])
-mark("end")
-assert code == 0
-print(json.dumps({"t_first": t_first, "marks": marks, "scipy.linalg": "scipy.linalg" in sys.modules,
-                  "tqdm": "tqdm" in sys.modules, "ml_dtypes": __import__("ml_dtypes").__version__}))
-"""
+STAGE_TIMER = ROOT / "faces" / "stage_timer.py"  # run by path: the tree under test need not have it
 STAGE_NAMES = {
     "import numpy": "Python start-up and numpy",
     "import jax (ml_dtypes, jaxlib)": "import jax (ml_dtypes, jaxlib)",
@@ -114,7 +85,9 @@ def stage_run(file: Path, cache: Path, tree: Path, extra_path: str = "") -> dict
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (extra_path, str(tree)) if p), GMWM_CACHE_DIR=str(cache))
     argv = [a.format(file=file) for a in COMMAND]
     t_spawn = time.time()
-    proc = subprocess.run([sys.executable, "-c", STAGE_SCRIPT, *argv], cwd=tree, env=env, capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, str(STAGE_TIMER), "time", *argv], cwd=tree, env=env, capture_output=True, text=True
+    )
     if proc.returncode != 0:
         raise RuntimeError(f"stage script failed: {proc.stderr[-2000:]}")
     res = json.loads(proc.stdout.strip().splitlines()[-1])
