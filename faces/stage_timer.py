@@ -1,5 +1,6 @@
 """The child processes of ``validation/bench_cli.py`` and ``validation/bench_memory.py``, run by path
-(``python faces/stage_timer.py time ARGS...`` / ``write PATH N SEED``), so that the benchmarks in
+(``python -P faces/stage_timer.py time ARGS...`` / ``write PATH N SEED``; ``-P``: its own folder, faces/ with
+an io.py, must not shadow the standard library), so that the benchmarks in
 validation/ import neither numpy nor the faces.
 
 - ``time ARGS``: one fresh process of the real ``gmwm`` command (``faces.cli.main(ARGS)``) of whatever
@@ -11,9 +12,6 @@ validation/ import neither numpy nor the faces.
 """
 
 import sys
-
-if __name__ == "__main__":
-    del sys.path[0]  # run by path: its own folder (faces/, with an io.py) must not shadow the standard library
 
 
 def write(path: str, n: int, seed: int) -> None:

@@ -47,7 +47,7 @@ R_CPU, R_WALL = 4.9, 4.9
 def write_recording(path: Path, n: int, seed: int = 18) -> None:
     """A WN+RW gyro at 100 Hz (sqrt_q 1e-3 /sqrt(Hz) white noise, random walk), as CSV: written by
     ``faces/stage_timer.py write`` (numpy's writer, at the edge where files are written)."""
-    subprocess.run([sys.executable, str(STAGE_TIMER), "write", str(path), str(n), str(seed)], check=True)
+    subprocess.run([sys.executable, "-P", str(STAGE_TIMER), "write", str(path), str(n), str(seed)], check=True)
 
 
 def _run(tree: Path, file: Path, cache: Path, extra_path: str = "") -> tuple[float, float, str]:
@@ -86,7 +86,7 @@ def stage_run(file: Path, cache: Path, tree: Path, extra_path: str = "") -> dict
     argv = [a.format(file=file) for a in COMMAND]
     t_spawn = time.time()
     proc = subprocess.run(
-        [sys.executable, str(STAGE_TIMER), "time", *argv], cwd=tree, env=env, capture_output=True, text=True
+        [sys.executable, "-P", str(STAGE_TIMER), "time", *argv], cwd=tree, env=env, capture_output=True, text=True
     )
     if proc.returncode != 0:
         raise RuntimeError(f"stage script failed: {proc.stderr[-2000:]}")
