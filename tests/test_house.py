@@ -10,6 +10,10 @@
 4. **float64 in one place**: ``jax_enable_x64`` is set only in :mod:`sim.imu_models.x64`, and every
    module that imports JAX passes through it when imported.
 5. No ``sys.path`` edits in the packages.
+6. **No numpy or scipy in the numerical core** (``sim/imu_models``, ``estimator``, ``validation``),
+   not even inside a function: numpy lives at the edges (files, MuJoCo in ``sim``, the faces), so
+   the core stays JAX (jit-compiled, vmappable, float64, on any device). ``jax.numpy`` and
+   ``jax.scipy`` are JAX.
 
 The checks are plain functions of ``{module name: source}``, so the tests at the end feed them
 small fake trees with a deliberate break and assert that it is reported.
@@ -48,6 +52,9 @@ NO_ARRAY_MODULES = {"validation.timing", "validation.distributed"}
 caller has passed through :mod:`sim.imu_models.x64` already), so they need not import it."""
 
 X64_MODULE = "sim.imu_models.x64"
+CORE_FLOORS = ("sim.imu_models", "estimator", "validation")
+"""The floors of the numerical core, which import neither numpy nor scipy (check 6)."""
+EDGE_ONLY = ("numpy", "scipy")
 
 
 @dataclass(frozen=True)
@@ -303,6 +310,24 @@ def sys_path_edits(sources: dict[str, str]) -> list[str]:
     return out
 
 
+def core_edge_imports(sources: dict[str, str]) -> list[str]:
+    """Every import of numpy or scipy (:data:`EDGE_ONLY`, at module level or inside a function) in a
+    module of the numerical core (:data:`CORE_FLOORS`)."""
+    bad = []
+    for mod, src in sources.items():
+        if floor(mod) not in CORE_FLOORS:
+            continue
+        for node in ast.walk(_parse(src)):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level:
+                names = [node.module or ""]
+            else:
+                continue
+            bad += [f"{mod}:{node.lineno} imports {n}" for n in names if n.split(".")[0] in EDGE_ONLY]
+    return bad
+
+
 # ---------------------------------------------------------------------------------------------
 # the house
 
@@ -336,6 +361,10 @@ def test_float64_is_switched_on_in_one_place_that_every_jax_module_passes_throug
 
 def test_no_sys_path_edits():
     assert sys_path_edits(SOURCES) == []
+
+
+def test_the_numerical_core_imports_no_numpy_or_scipy():
+    assert core_edge_imports(SOURCES) == []
 
 
 def test_fresh_interpreters_get_float64_and_help_imports_no_jax():
@@ -438,3 +467,26 @@ def test_a_second_x64_switch_and_a_module_that_skips_it_are_reported():
 def test_a_sys_path_edit_is_reported():
     src, _ = _fake({"faces": "", "faces.bench_cmd": "import sys\nsys.path.insert(0, '.')\n"})
     assert sys_path_edits(src) == ["faces.bench_cmd:2"]
+
+
+def test_numpy_or_scipy_in_the_core_is_reported_also_inside_a_function():
+    src, _ = _fake(
+        {
+            "sim": "",
+            "sim.scene": "import numpy as np\n",  # the MuJoCo edge: allowed
+            "sim.imu_models": "",
+            "sim.imu_models.model": "from scipy.special import erf\n",
+            "estimator": "",
+            "estimator.gmwm": "import jax.numpy as jnp\nfrom jax.scipy import linalg\n",  # JAX: allowed
+            "estimator.chi2": "def f():\n    import scipy.stats\n",
+            "validation": "",
+            "validation.bench_x": "import os\nimport numpy\n",
+            "faces": "",
+            "faces.cli": "import numpy as np\n",  # a face: allowed
+        }
+    )
+    assert sorted(core_edge_imports(src)) == [
+        "estimator.chi2:2 imports scipy.stats",
+        "sim.imu_models.model:1 imports scipy.special",
+        "validation.bench_x:2 imports numpy",
+    ]

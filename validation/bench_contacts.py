@@ -27,10 +27,9 @@ from pathlib import Path
 
 import jax
 import mujoco
-import numpy as np
-from mujoco import rollout
 
 from sim import control as C
+from sim.backends import hold
 from sim.scene import load_scene
 from sim.signals import start_state
 from validation.files import emit
@@ -65,17 +64,7 @@ def main(argv=None) -> str:
     t_ours = _best(lambda: C.controlled_signals(s, freq, n, ctl, key), args.repeat)
 
     model, u0, _ = C.servo_model(s, ctl.kp, ctl.kd)
-    u = (u0 + C.gauss_markov(jax.random.fold_in(key, 0), steps, model.nu, 0.02, 0.05, s.timestep))[None]
-    d = start_state(s)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    x0 = np.empty(mujoco.mj_stateSize(model, spec))
-    mujoco.mj_getState(model, d, x0, spec)
-    states = np.empty((1, steps, x0.size))
-    sens = np.empty((1, steps, model.nsensordata))
-
-    def bare():
-        rollout.rollout(model, d, x0[None], u, nstep=steps, state=states, sensordata=sens)
-
+    bare, u = hold.bare_batch(s, freq, n, jax.random.fold_in(key, 0)[None], ctl)
     t_bare = _best(bare, args.repeat)
 
     def loop():
@@ -85,7 +74,7 @@ def main(argv=None) -> str:
             mujoco.mj_step(model, dd)
 
     t_loop = _best(loop, 1)
-    ncon = int(np.mean([_contacts(model, s, u0) for _ in range(1)]))
+    ncon = _contacts(model, s, u0)
 
     q = load_scene(MODELS / "quadrotor.xml", keyframe="hover")
     kq = q.substeps(freq)

@@ -35,9 +35,8 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from mujoco import rollout as mj_rollout  # noqa: E402
 
 from sim import backends  # noqa: E402
 from sim import control as C  # noqa: E402
@@ -62,27 +61,6 @@ def _timed(fn, repeat: int):
     return first, best, out
 
 
-def _bare(scene, model, u0, keys, init, steps):
-    """``mujoco.rollout`` alone over the worlds' steps with their inputs, outputs allocated beforehand."""
-    b = keys.shape[0]
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    d = backends.start_state(scene)
-    x0 = np.empty((b, mujoco.mj_stateSize(model, spec)))
-    for w in range(b):
-        d.qpos[:], d.qvel[:] = np.asarray(init[0][w]), np.asarray(init[1][w])
-        mujoco.mj_getState(model, d, x0[w], spec)
-    u = np.stack([u0 + C.gauss_markov(k, steps, model.nu, PERTURB, C.HOLD_TAU, scene.timestep) for k in keys])
-    threads = max(1, min(b, os.cpu_count() or 1))
-    datas = [mujoco.MjData(model) for _ in range(threads)]
-    states = np.empty((b, steps, x0.shape[1]))
-    sens = np.empty((b, steps, model.nsensordata))
-
-    def run():
-        mj_rollout.rollout(model, datas, x0, u, nstep=steps, state=states, sensordata=sens)
-
-    return run
-
-
 def main(argv=None) -> str:
     p = argparse.ArgumentParser()
     p.add_argument("--batch", default="1,64,1024,4096", help="worlds B for MJX")
@@ -99,7 +77,6 @@ def main(argv=None) -> str:
     k = scene.substeps(FREQ)
     steps = n * k
     ctl = C.Control(kind="hold", perturb=PERTURB)
-    model, u0, _ = C.servo_model(scene, ctl.kp, ctl.kd)
     mjx_on = backends.available("mjx") and not args.no_mjx
     cpu_b = [int(x) for x in args.cpu_batch.split(",") if x]
     mjx_b = [int(x) for x in args.batch.split(",") if x] if mjx_on else []
@@ -115,7 +92,7 @@ def main(argv=None) -> str:
             )
             ref[b] = y
             rows.append((b, "C batch (hold.capi_batch, all cores)", first, best, "-"))
-            bare = _bare(scene, model, u0, keys, init, steps)
+            bare, _ = hold.bare_batch(scene, FREQ, n, keys, ctl, init=init)
             f2, b2, _ = _timed(bare, args.repeat)
             rows.append((b, "mujoco.rollout alone, all cores (floor)", f2, b2, "-"))
         if b in mjx_b:
@@ -123,14 +100,14 @@ def main(argv=None) -> str:
                 lambda keys=keys, init=init: hold.mjx_batch(scene, FREQ, n, keys, ctl, init=init, chunk=args.chunk),
                 args.repeat,
             )
-            diff = f"{np.abs(np.asarray(y) - ref[b]).max():.1e}" if b in ref else "-"
+            diff = f"{float(jnp.abs(jnp.asarray(y) - ref[b]).max()):.1e}" if b in ref else "-"
             rows.append((b, f"MJX ({jax.default_backend()})", first, best, diff))
         if b in warp_b:
             first, best, y = _timed(
                 lambda keys=keys, init=init: hold.warp_batch(scene, FREQ, n, keys, ctl, init=init, chunk=args.chunk),
                 args.repeat,
             )
-            diff = f"{np.abs(np.asarray(y) - ref[b]).max():.1e}" if b in ref else "-"
+            diff = f"{float(jnp.abs(jnp.asarray(y) - ref[b]).max()):.1e}" if b in ref else "-"
             rows.append((b, "MuJoCo Warp (float32)", first, best, diff))
         print(rows[-1], flush=True)
     dev = jax.devices()[0]

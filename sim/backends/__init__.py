@@ -39,6 +39,7 @@ from ._common import (
     get,
     imu_columns,
     initial_qpos_qvel,
+    initial_states,
     random_init,
     start_state,
 )
@@ -54,6 +55,7 @@ __all__ = [
     "get",
     "imu_columns",
     "initial_qpos_qvel",
+    "initial_states",
     "random_init",
     "start_state",
 ]

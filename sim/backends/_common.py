@@ -79,6 +79,21 @@ def initial_qpos_qvel(scene: Scene, b: int, init) -> tuple[np.ndarray, np.ndarra
     return np.tile(data.qpos, (b, 1)), np.tile(data.qvel, (b, 1))
 
 
+def initial_states(scene: Scene, b: int, init, model: mujoco.MjModel | None = None) -> np.ndarray:
+    """The B worlds' initial full physics states (``mjSTATE_FULLPHYSICS``), ``(B, nstate)``: the
+    scene's keyframe with each world's qpos/qvel from ``init`` (default: the keyframe's). ``model``
+    (default the scene's; :mod:`sim.backends.hold` passes its servo model, same sizes) sizes the state."""
+    model = scene.model if model is None else model
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    data = start_state(scene)
+    qpos, qvel = initial_qpos_qvel(scene, b, init)
+    state = np.empty((b, mujoco.mj_stateSize(model, spec)))
+    for w in range(b):
+        data.qpos[:], data.qvel[:] = qpos[w], qvel[w]
+        mujoco.mj_getState(model, data, state[w], spec)
+    return state
+
+
 def random_init(scene: Scene, keys: jax.Array, *, qpos_std: float = 0.0, qvel_std: float = 0.0):
     """Randomized initial states around the keyframe ``start``, one per key: a Gaussian tangent
     perturbation ``dq ~ N(0, qpos_std^2)`` per degree of freedom (rad for hinges and rotations, m for

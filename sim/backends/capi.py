@@ -16,23 +16,11 @@ from mujoco import rollout as mj_rollout
 
 from ..scene import Scene
 from ..signals import CHANNELS, CHUNK
-from . import batch_controls, check_args, imu_columns, initial_qpos_qvel, start_state
+from . import batch_controls, check_args, imu_columns, initial_states
 
 STEP_BYTES = 1 << 28
 """Bound (bytes) on the states and sensor values one ``rollout`` call returns; longer chunks are
 stepped in several calls, each resuming from the last state (rollout returns every step's state)."""
-
-
-def _initial_states(scene: Scene, b: int, init) -> np.ndarray:
-    """The B worlds' initial full physics states: keyframe ``start`` with each world's qpos/qvel."""
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    data = start_state(scene)
-    qpos, qvel = initial_qpos_qvel(scene, b, init)
-    state = np.empty((b, mujoco.mj_stateSize(scene.model, spec)))
-    for w in range(b):
-        data.qpos[:], data.qvel[:] = qpos[w], qvel[w]
-        mujoco.mj_getState(scene.model, data, state[w], spec)
-    return state
 
 
 def rollout_batch(
@@ -51,7 +39,7 @@ def rollout_batch(
     model = scene.model
     threads = max(1, min(b, threads or os.cpu_count() or 1))
     datas = [mujoco.MjData(model) for _ in range(threads)]
-    state = _initial_states(scene, b, init)
+    state = initial_states(scene, b, init)
     cols = imu_columns(scene)
     n_imu = len(scene.imus)
     out = np.empty((b, n_imu, n, len(CHANNELS)))
@@ -84,7 +72,7 @@ def bare_rollout_batch(scene: Scene, freq: float, n: int, keys: jax.Array, *, in
     model = scene.model
     threads = max(1, min(b, threads or os.cpu_count() or 1))
     datas = [mujoco.MjData(model) for _ in range(threads)]
-    state0 = _initial_states(scene, b, init)
+    state0 = initial_states(scene, b, init)
     control = np.asarray(batch_controls(scene, freq, n, keys, 0)[0]) if model.nu else None
     states = np.empty((b, n * k, state0.shape[1]))
     sensordata = np.empty((b, n * k, model.nsensordata))

@@ -37,10 +37,10 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 from scipy.signal import lfilter
 
-from ..control import HOLD_TAU, Control, check, servo_model
+from ..control import HOLD_TAU, Control, check, gauss_markov, servo_model
 from ..scene import Scene
 from ..signals import CHANNELS, CHUNK
-from . import check_args, imu_columns, initial_qpos_qvel, start_state
+from . import check_args, imu_columns, initial_qpos_qvel, initial_states, start_state
 
 HOLD_BACKENDS = ("capi", "mjx", "warp")
 STEP_BYTES = 1 << 28
@@ -104,13 +104,7 @@ def capi_batch(
     total = n + ns
     threads = max(1, min(b, threads or os.cpu_count() or 1))
     datas = [mujoco.MjData(model) for _ in range(threads)]
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    data = start_state(scene)
-    qpos, qvel = initial_qpos_qvel(scene, b, init)
-    state = np.empty((b, mujoco.mj_stateSize(model, spec)))
-    for w in range(b):
-        data.qpos[:], data.qvel[:] = qpos[w], qvel[w]
-        mujoco.mj_getState(model, data, state[w], spec)
+    state = initial_states(scene, b, init, model)
     cols, n_imu = imu_columns(scene), len(scene.imus)
     out = np.empty((b, n_imu, total, len(CHANNELS)))
     per_step = b * (state.shape[1] + model.nsensordata) * 8
@@ -128,6 +122,34 @@ def capi_batch(
             out[:, :, i0 : i0 + steps // k] = rows.reshape(b, steps // k, n_imu, len(CHANNELS)).transpose(0, 2, 1, 3)
             state = np.ascontiguousarray(states[:, -1])
     return out[:, :, ns:]
+
+
+def bare_batch(
+    scene: Scene, freq: float, n: int, keys: jax.Array, control: Control, *, init=None, threads: int | None = None
+):
+    """A benchmark floor for :func:`capi_batch`: ``(run, u)``, where ``run()`` is ``mujoco.rollout``
+    (returning every step's sensor values, ``(B, n * substeps, nsensordata)``, overwritten by the next call)
+    alone over the B held worlds' ``n * substeps`` physics steps in one call (``threads`` MjData,
+    default the machine's cores, at most B), from the keyframe (or ``init``), with its inputs and
+    outputs allocated beforehand (no chunks, no sample extraction, no settle); ``u`` (B, n *
+    substeps, nu) are those inputs, the servo model's baseline ``u0`` plus
+    ``gauss_markov(keys[b], n * substeps, nu, control.perturb, HOLD_TAU, timestep)``, one draw per
+    world (so not ``capi_batch``'s chunked draws; the cost is the same)."""
+    control, model, u0, std = _setup(scene, control)
+    b, k = check_args(scene, freq, n, keys, init, CHUNK)
+    steps = n * k
+    state0 = initial_states(scene, b, init, model)
+    u = np.stack([u0 + gauss_markov(key, steps, model.nu, std, HOLD_TAU, scene.timestep) for key in keys])
+    threads = max(1, min(b, threads or os.cpu_count() or 1))
+    datas = [mujoco.MjData(model) for _ in range(threads)]
+    states = np.empty((b, steps, state0.shape[1]))
+    sensordata = np.empty((b, steps, model.nsensordata))
+
+    def run():
+        mj_rollout.rollout(model, datas, state0, u, nstep=steps, state=states, sensordata=sensordata)
+        return sensordata
+
+    return run, u
 
 
 def _host_inputs(scene: Scene, model, u0, std: float, keys, k: int):

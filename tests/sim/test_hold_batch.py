@@ -29,6 +29,7 @@ Tolerances:
 from pathlib import Path
 
 import jax
+import mujoco
 import numpy as np
 import pytest
 
@@ -116,3 +117,31 @@ def test_warp_hold_matches_capi():
     assert y.shape == ref.shape
     np.testing.assert_allclose(y, ref, rtol=0, atol=WARP_HOLD_ATOL)
     assert np.abs(ref[0] - ref[1]).max() > 0.1
+
+
+def test_bare_batch_is_a_plain_mj_step_loop():
+    """The benchmark floor steps the same physics as a Python loop of ``mj_step`` from each world's
+    initial state under its inputs (``u0`` plus a 0.02 rad perturbation per world)."""
+    scene = _scene()
+    ctl = C.Control(kind="hold", perturb=0.02)
+    keys = jax.random.split(KEY, 2)
+    qpos, qvel = backends.initial_qpos_qvel(scene, 2, None)
+    qpos[:, 7:] += np.array([[0.01], [-0.02]])  # hinge angles (rad) off the keyframe, the free joint kept
+    qvel[1] += 0.05
+    init = (qpos, qvel)
+    run, u = hold.bare_batch(scene, 100.0, 3, keys, ctl, init=init, threads=2)
+    sens = run()
+    model, u0, _ = C.servo_model(scene, ctl.kp, ctl.kd)
+    k = scene.substeps(100.0)
+    assert u.shape == sens.shape[:2] + (model.nu,) == (2, 3 * k, model.nu)
+    assert 0.005 < np.abs(u - u0).max() < 0.2  # perturbed, within 10 std
+    for b in range(2):
+        d = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, d, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home"))
+        d.qpos[:], d.qvel[:] = np.asarray(init[0][b]), np.asarray(init[1][b])
+        want = []
+        for i in range(3 * k):
+            d.ctrl[:] = u[b, i]
+            mujoco.mj_step(model, d)
+            want.append(d.sensordata.copy())
+        np.testing.assert_allclose(sens[b], np.array(want), rtol=0, atol=1e-12)
