@@ -12,7 +12,6 @@ import csv
 import io
 import json
 import math
-from collections.abc import Callable
 
 from estimator import report
 
@@ -65,62 +64,46 @@ def run_fit(
     model: str,
     freq: float,
     *,
-    robust: bool = False,
-    eff: float = 0.6,
-    weighting: str = "diag",
-    ci: str | None = None,
-    B: int = 100,
-    seed: int = 0,
-    file: str = "",
-    column: str | None = None,
-    progress: Callable[[str], None] = lambda s: None,
+    B: int | None = None,
     chain=None,
     scales: str | None = None,
     chain_spec: str | None = None,
+    **options,
 ):
     """The GMWM fit and its JSON object (``gmwm fit --json``'s, with intervals when ``ci``):
-    :func:`estimator.report.fit_with_intervals`; with a ``chain`` (from :func:`resolve_chain`) and/or
-    ``scales`` ("JMIN:JMAX"), :func:`estimator.report.fit_through_chain`, as ``gmwm fit --chain
-    --scales``. ``progress`` hears each stage, so that the page can say where a long fit is."""
+    :func:`estimator.report.fit_with_intervals`, to which ``options`` go as they are (its keywords
+    and defaults: ``robust``, ``eff``, ``weighting``, ``ci``, ``b``, ``seed``, ``file``, ``column``,
+    ``progress``, ...; ``B`` is the page's name for ``b``, the bootstrap's replications). With a
+    ``chain`` (from :func:`resolve_chain`) and/or ``scales`` ("JMIN:JMAX"),
+    :func:`estimator.report.fit_through_chain`, as ``gmwm fit --chain --scales``, with the options it
+    takes (not the bootstrap's ``b``, ``seed``, nor ``progress``: it refuses the bootstrap).
+    ``progress`` hears each stage, so that the page can say where a long fit is."""
     if not (freq and freq > 0 and math.isfinite(freq)):
         raise ValueError(f"the sampling frequency must be a finite number of Hz > 0, got {freq!r}")
     from sim.imu_models import parse_model
 
     parse_model(model)
+    if B is not None:
+        options["b"] = B
+    progress = options.get("progress") or (lambda s: None)
     progress("compiling and fitting (the first fit of a model compiles for 15-60 s; later ones reuse the cache)")
     if chain is not None or scales:
+        plain_only = _keywords(report.fit_with_intervals) - _keywords(report.fit_through_chain)
+        chained = {k: v for k, v in options.items() if k not in plain_only}
         result, obj = report.fit_through_chain(
-            values,
-            model,
-            freq,
-            chain=chain,
-            scales=scales or None,
-            spec=chain_spec,
-            ci=ci,
-            robust=robust,
-            eff=eff,
-            weighting=weighting,
-            file=file,
-            column=column,
+            values, model, freq, chain=chain, scales=scales or None, spec=chain_spec, **chained
         )
-        progress("plotting")
-        return result, obj
-    result, obj = report.fit_with_intervals(
-        values,
-        model,
-        freq,
-        robust=robust,
-        eff=eff,
-        weighting=weighting,
-        ci=ci,
-        b=B,
-        seed=seed,
-        file=file,
-        column=column,
-        progress=progress,
-    )
+    else:
+        result, obj = report.fit_with_intervals(values, model, freq, **options)
     progress("plotting")
     return result, obj
+
+
+def _keywords(fn) -> set[str]:
+    """The keyword-only parameters of ``fn``."""
+    import inspect
+
+    return {n for n, p in inspect.signature(fn).parameters.items() if p.kind is p.KEYWORD_ONLY}
 
 
 def _ci(ci) -> str:
