@@ -24,7 +24,6 @@ os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
 
 import argparse  # noqa: E402
 import platform  # noqa: E402
-import time  # noqa: E402
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
@@ -33,24 +32,12 @@ from sim import backends  # noqa: E402
 from sim.backends import capi  # noqa: E402
 from sim.scene import load_scene  # noqa: E402
 from validation.files import emit  # noqa: E402
+from validation.timing import cold_and_warm  # noqa: E402
 
 FREQ = {"multirotor": 400.0, "pendulum": 400.0}
 SPREAD = {"multirotor": (0.0, 0.0), "pendulum": (0.3, 0.0)}
 """Initial-state spreads (qpos_std, qvel_std) of each scene's worlds: the multirotor's worlds differ
 through their inputs, the pendulum's (no inputs) through their release angle."""
-
-
-def _timed(fn, repeat: int) -> tuple[float, float, object]:
-    """(first call's time, best of ``repeat`` warm calls, the last result), each call waited for."""
-    t = time.perf_counter()
-    out = jax.block_until_ready(fn())
-    first = time.perf_counter() - t
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = jax.block_until_ready(fn())
-        best = min(best, time.perf_counter() - t)
-    return first, best, out
 
 
 def _gpu() -> bool:
@@ -121,7 +108,7 @@ def main(argv=None) -> str:
             runs += [(backend, backends.get(backend), {}) for backend in ("mjx", "warp") if backend in names]
             if "capi" in names:  # the floor: mujoco.rollout alone, inputs and outputs allocated beforehand
                 bare = capi.bare_rollout_batch(scene, freq, n, keys, init=init)
-                first, warm, _ = _timed(bare, args.repeat)
+                first, warm, _ = cold_and_warm(bare, args.repeat)
                 lines.append(
                     f"| {name} ({freq:g} Hz, {scene.substeps(freq)} steps/sample) | {b} | bare mujoco.rollout, all cores "
                     f"(floor) | {first:.3f} | {warm:.3f} | {b * n / warm:,.0f} | - | - |"
@@ -129,7 +116,7 @@ def main(argv=None) -> str:
                 print(lines[-1], flush=True)
             ref = t_ref = None
             for label, fn, kw in runs:
-                first, warm, y = _timed(lambda fn=fn, kw=kw: fn(scene, freq, n, keys, init=init, **kw), args.repeat)  # noqa: B023
+                first, warm, y = cold_and_warm(lambda fn=fn, kw=kw: fn(scene, freq, n, keys, init=init, **kw), args.repeat)  # noqa: B023
                 y = jnp.asarray(y)
                 if ref is None:
                     ref, t_ref = y, warm

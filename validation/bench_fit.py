@@ -22,7 +22,7 @@ import jax.numpy as jnp
 from estimator.gmwm import fit, fit_many
 from sim.imu_models import NoiseModel
 from validation.files import emit
-from validation.timing import best_warm_time, machine
+from validation.timing import cold_and_warm, machine
 
 WN_GM_RW = ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-3, "tau": 2.0}, {"sqrt_q": 1e-3}], 400.0)
 SIX = (
@@ -37,13 +37,6 @@ SIX = (
     ],
     1000.0,
 )
-
-
-def _cold_warm(fn, repeat):
-    t = time.perf_counter()
-    out = jax.block_until_ready(fn())
-    cold = time.perf_counter() - t
-    return cold, best_warm_time(fn, repeat), out
 
 
 def main(argv=None) -> str:
@@ -65,7 +58,7 @@ def main(argv=None) -> str:
     key = jax.random.key(0)
     for (spec, kf, freq), n in ((WN_GM_RW, 2**20), (SIX, args.n_six)):
         x = NoiseModel.from_continuous(spec, kf, freq).simulate(key, n)
-        cold, warm, res = _cold_warm(lambda x=x, spec=spec, freq=freq: fit(x, spec, freq), args.repeat)
+        cold, warm, res = cold_and_warm(lambda x=x, spec=spec, freq=freq: fit(x, spec, freq), args.repeat)
         lines.append(
             f"| fit {spec} | {n} | {cold:.2f} | {warm:.3f} | {1 / warm:.1f} | {float(res.objective):.3f} | "
             f"{bool(res.converged)} |"
@@ -75,7 +68,7 @@ def main(argv=None) -> str:
     n = 2**17
     keys = jax.random.split(key, args.batch)
     xs = jax.jit(jax.vmap(lambda k: model.simulate(k, n)))(keys)
-    cold, warm, res = _cold_warm(lambda: fit_many(xs, spec, freq), args.repeat)
+    cold, warm, res = cold_and_warm(lambda: fit_many(xs, spec, freq), args.repeat)
     rate = args.batch / warm
     lines.append(
         f"| fit_many {spec}, B = {args.batch} | {n} | {cold:.2f} | {warm:.3f} | {rate:.1f} | "

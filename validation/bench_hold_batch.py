@@ -31,7 +31,6 @@ os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
 
 import argparse  # noqa: E402
 import platform  # noqa: E402
-import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import jax  # noqa: E402
@@ -43,22 +42,11 @@ from sim import control as C  # noqa: E402
 from sim.backends import hold  # noqa: E402
 from sim.scene import load_scene  # noqa: E402
 from validation.files import emit  # noqa: E402
+from validation.timing import cold_and_warm  # noqa: E402
 
 MODELS = Path(__file__).resolve().parents[1] / "tests" / "sim" / "models"
 FREQ = 100.0
 PERTURB = 0.02
-
-
-def _timed(fn, repeat: int):
-    t = time.perf_counter()
-    out = jax.block_until_ready(fn())
-    first = time.perf_counter() - t
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = jax.block_until_ready(fn())
-        best = min(best, time.perf_counter() - t)
-    return first, best, out
 
 
 def main(argv=None) -> str:
@@ -86,24 +74,24 @@ def main(argv=None) -> str:
         keys = jax.random.split(jax.random.key(b), b)
         init = backends.random_init(scene, keys, qpos_std=0.01, qvel_std=0.05)
         if b in cpu_b:
-            first, best, y = _timed(
+            first, best, y = cold_and_warm(
                 lambda keys=keys, init=init: hold.capi_batch(scene, FREQ, n, keys, ctl, init=init, chunk=args.chunk),
                 args.repeat,
             )
             ref[b] = y
             rows.append((b, "C batch (hold.capi_batch, all cores)", first, best, "-"))
             bare, _ = hold.bare_batch(scene, FREQ, n, keys, ctl, init=init)
-            f2, b2, _ = _timed(bare, args.repeat)
+            f2, b2, _ = cold_and_warm(bare, args.repeat)
             rows.append((b, "mujoco.rollout alone, all cores (floor)", f2, b2, "-"))
         if b in mjx_b:
-            first, best, y = _timed(
+            first, best, y = cold_and_warm(
                 lambda keys=keys, init=init: hold.mjx_batch(scene, FREQ, n, keys, ctl, init=init, chunk=args.chunk),
                 args.repeat,
             )
             diff = f"{float(jnp.abs(jnp.asarray(y) - ref[b]).max()):.1e}" if b in ref else "-"
             rows.append((b, f"MJX ({jax.default_backend()})", first, best, diff))
         if b in warp_b:
-            first, best, y = _timed(
+            first, best, y = cold_and_warm(
                 lambda keys=keys, init=init: hold.warp_batch(scene, FREQ, n, keys, ctl, init=init, chunk=args.chunk),
                 args.repeat,
             )

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import platform
-import time
 
 import jax
 
@@ -22,16 +21,9 @@ from estimator.gmwm import fit
 from estimator.replicates import fit_replicates
 from sim.imu_models import NoiseModel
 from validation.files import emit
-from validation.timing import best_warm_time
+from validation.timing import cold_and_warm
 
 MODEL = ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-3, "tau": 2.0}, {"sqrt_q": 1e-3}], 100.0)
-
-
-def _cold_warm(fn, repeat):
-    t = time.perf_counter()
-    out = jax.block_until_ready(fn())
-    cold = time.perf_counter() - t
-    return cold, best_warm_time(fn, repeat), out
 
 
 def main(argv=None) -> str:
@@ -45,8 +37,8 @@ def main(argv=None) -> str:
     model = NoiseModel.from_continuous(spec, kf, freq)
     keys = jax.random.split(jax.random.key(0), args.r)
     xs = [jax.block_until_ready(model.simulate(k, args.n)) for k in keys]
-    cold_1, warm_1, single = _cold_warm(lambda: fit(xs[0], spec, freq), args.repeat)
-    cold_r, warm_r, joint = _cold_warm(lambda: fit_replicates(xs, spec, freq), args.repeat)
+    cold_1, warm_1, single = cold_and_warm(lambda: fit(xs[0], spec, freq), args.repeat)
+    cold_r, warm_r, joint = cold_and_warm(lambda: fit_replicates(xs, spec, freq), args.repeat)
     dev = jax.devices()[0]
     ratio = warm_r / warm_1
     lines = [

@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import time
 
 import jax
 
@@ -25,20 +24,9 @@ from estimator.selection import default_candidates, select, union_of
 from estimator.wavelet_variance import wavelet_variance
 from sim.imu_models import NoiseModel
 from validation.files import emit
+from validation.timing import cold_and_warm
 
 TRUTH = ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-4, "tau": 30.0}, {"sqrt_q": 1e-4}], 100.0)
-
-
-def timed(fn, repeat: int) -> tuple[float, float, object]:
-    t = time.perf_counter()
-    out = jax.block_until_ready(fn())
-    cold = time.perf_counter() - t
-    warm = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = jax.block_until_ready(fn())
-        warm = min(warm, time.perf_counter() - t)
-    return cold, warm, out
 
 
 def main(argv=None) -> str:
@@ -53,9 +41,9 @@ def main(argv=None) -> str:
     cands = default_candidates(args.max_gm)
     union = "+".join(union_of(cands))
     rows = []
-    wv_c, wv_w, wv = timed(lambda: wavelet_variance(x), args.repeat)
+    wv_c, wv_w, wv = cold_and_warm(lambda: wavelet_variance(x), args.repeat)
     rows.append(("wavelet variance", wv_c, wv_w, ""))
-    f_c, f_w, res = timed(lambda: fit(wv, union, freq), args.repeat)
+    f_c, f_w, res = cold_and_warm(lambda: fit(wv, union, freq), args.repeat)
     rows.append(
         (
             f"fit of the union {union} (all {len(res.submodel_objective)} sub-models)",
@@ -64,7 +52,7 @@ def main(argv=None) -> str:
             f"LM steps of the full model {int(res.num_steps)}, converged {bool(res.converged)}",
         )
     )
-    s_c, s_w, sel = timed(lambda: select(x, freq), args.repeat)
+    s_c, s_w, sel = cold_and_warm(lambda: select(x, freq), args.repeat)
     rows.append((f"select, {len(cands)} candidates (WV included)", s_c, s_w, f"chosen {sel.best}"))
     dev = jax.devices()[0]
     lines = [
