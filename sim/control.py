@@ -179,21 +179,12 @@ def servo_model(scene: Scene, kp: float, kd: float) -> tuple[mujoco.MjModel, np.
     motor_q = _motor_joints(model, data)
     if motor_q and has_ctrl and all(abs(key_ctrl[i] - q) <= 1e-9 * max(1.0, abs(q)) for i, q in motor_q.items()):
         feed[list(motor_q)] = 0.0
-    for i in range(model.nu):
-        if int(model.actuator_trntype[i]) != mujoco.mjtTrn.mjTRN_JOINT:
-            continue
-        j = int(model.actuator_trnid[i, 0])
-        if int(model.jnt_type[j]) not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
-            continue
+    for i, j in _joint_actuators(model):
         q_key = float(data.qpos[model.jnt_qposadr[j]])
         gear = float(model.actuator_gear[i, 0]) or 1.0
-        gain, bias = int(model.actuator_gaintype[i]), int(model.actuator_biastype[i])
+        bias = int(model.actuator_biastype[i])
         servo = bias == mujoco.mjtBias.mjBIAS_AFFINE and model.actuator_biasprm[i, 1] < 0 < model.actuator_gainprm[i, 0]
-        motor = (
-            gain == mujoco.mjtGain.mjGAIN_FIXED
-            and bias == mujoco.mjtBias.mjBIAS_NONE
-            and int(model.actuator_dyntype[i]) == mujoco.mjtDyn.mjDYN_NONE
-        )
+        motor = _is_motor(model, i)
         if servo:  # its ctrl is a target actuator length, gear * q
             u0[i] = key_ctrl[i] if has_ctrl else gear * q_key
         elif motor:
@@ -216,22 +207,29 @@ def servo_model(scene: Scene, kp: float, kd: float) -> tuple[mujoco.MjModel, np.
     return model, u0, converted
 
 
-def _motor_joints(model: mujoco.MjModel, data: mujoco.MjData) -> dict[int, float]:
-    """``{actuator: keyframe joint position}`` of the torque motors on hinge and slide joints."""
-    out = {}
+def _joint_actuators(model: mujoco.MjModel):
+    """``(actuator, joint)`` of every actuator that drives one hinge or slide joint (the ones a
+    servo on the keyframe's pose can hold)."""
     for i in range(model.nu):
         if int(model.actuator_trntype[i]) != mujoco.mjtTrn.mjTRN_JOINT:
             continue
         j = int(model.actuator_trnid[i, 0])
-        if int(model.jnt_type[j]) not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
-            continue
-        if (
-            int(model.actuator_gaintype[i]) == mujoco.mjtGain.mjGAIN_FIXED
-            and int(model.actuator_biastype[i]) == mujoco.mjtBias.mjBIAS_NONE
-            and int(model.actuator_dyntype[i]) == mujoco.mjtDyn.mjDYN_NONE
-        ):
-            out[i] = float(data.qpos[model.jnt_qposadr[j]])
-    return out
+        if int(model.jnt_type[j]) in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            yield i, j
+
+
+def _is_motor(model: mujoco.MjModel, i: int) -> bool:
+    """Whether actuator ``i`` is a plain torque motor: fixed gain, no bias, no activation dynamics."""
+    return (
+        int(model.actuator_gaintype[i]) == mujoco.mjtGain.mjGAIN_FIXED
+        and int(model.actuator_biastype[i]) == mujoco.mjtBias.mjBIAS_NONE
+        and int(model.actuator_dyntype[i]) == mujoco.mjtDyn.mjDYN_NONE
+    )
+
+
+def _motor_joints(model: mujoco.MjModel, data: mujoco.MjData) -> dict[int, float]:
+    """``{actuator: keyframe joint position}`` of the torque motors on hinge and slide joints."""
+    return {i: float(data.qpos[model.jnt_qposadr[j]]) for i, j in _joint_actuators(model) if _is_motor(model, i)}
 
 
 # --------------------------------------------------------------------------------------------- hover
