@@ -59,7 +59,7 @@ from mujoco import rollout as mj_rollout
 from scipy.signal import lfilter
 
 from .scene import Scene
-from .signals import CHANNELS, CHUNK, TrueSignals, fill_history, start_state, true_signals
+from .signals import CHANNELS, CHUNK, TrueSignals, fill_history, full_state, imu_columns, start_state, true_signals
 
 CONTROLS = ("random", "hold", "hover", "none")
 """Controller names; anything ending in ``.csv`` is a file of recorded inputs."""
@@ -472,19 +472,13 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def _cols(scene: Scene) -> np.ndarray:
-    return np.concatenate([np.r_[i.gyro : i.gyro + 3, i.accel : i.accel + 3] for i in scene.imus])
-
-
 def _open_loop(scene: Scene, model, total: int, k: int, inputs, progress: bool) -> np.ndarray:
     """``mujoco.rollout`` in chunks with precomputed inputs ``inputs(first_step, steps)``."""
     data = start_state(scene)
     if scene.latency:
         fill_history(scene, data)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state = np.empty(mujoco.mj_stateSize(model, spec))
-    mujoco.mj_getState(model, data, state, spec)
-    cols, nimu = _cols(scene), len(scene.imus)
+    state = full_state(model, data)
+    cols, nimu = imu_columns(scene), len(scene.imus)
     out = np.empty((nimu, total, len(CHANNELS)))
     for start in range(0, total, CHUNK):
         m = min(CHUNK, total - start)
@@ -506,7 +500,7 @@ def _hover(
     sp = gauss_markov(key, steps, 4, perturb, tau, scene.timestep)
     ctl = Hover(model, data, scene.name, sp)
     mujoco.mj_forward(model, data)
-    cols, nimu = _cols(scene), len(scene.imus)
+    cols, nimu = imu_columns(scene), len(scene.imus)
     out = np.empty((nimu, total, len(CHANNELS)))
     pos = np.empty((total, 3)) if track else None
     period = hover_period(scene.timestep, rate)

@@ -78,6 +78,20 @@ def start_state(scene: Scene) -> mujoco.MjData:
     return data
 
 
+def imu_columns(scene: Scene) -> np.ndarray:
+    """The ``sensordata`` indices of every IMU's six channels, IMU by IMU in :data:`CHANNELS` order."""
+    return np.concatenate([np.r_[i.gyro : i.gyro + 3, i.accel : i.accel + 3] for i in scene.imus])
+
+
+def full_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """``data``'s full physics state (``mjSTATE_FULLPHYSICS``, sized by ``model``): what
+    ``mujoco.rollout`` starts from and continues."""
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    return state
+
+
 def _inverse_at(scene: Scene, data: mujoco.MjData, qpos0: np.ndarray, t: float) -> np.ndarray:
     mujoco.mj_integratePos(scene.model, qpos := qpos0.copy(), data.qvel, t)
     data.qpos[:] = qpos
@@ -153,11 +167,9 @@ def _stepped(scene: Scene, freq: float, n: int, key: jax.Array, progress: bool) 
     data = start_state(scene)
     if scene.latency:
         _fill_history(scene, data)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state = np.empty(mujoco.mj_stateSize(model, spec))
-    mujoco.mj_getState(model, data, state, spec)
+    state = full_state(model, data)
     out = np.empty((len(scene.imus), n, len(CHANNELS)))
-    cols = np.concatenate([np.r_[i.gyro : i.gyro + 3, i.accel : i.accel + 3] for i in scene.imus])
+    cols = imu_columns(scene)
     u_last = None
     with tqdm(total=n, disable=not progress, desc=f"{scene.name} physics", unit="sample") as bar:
         for start in range(0, n, CHUNK):
@@ -239,9 +251,7 @@ def bare_rollout(scene: Scene, freq: float, n: int, key: jax.Array | None = None
         scene = _stepped_every_sample(scene, freq)
     k = scene.substeps(freq)
     data = start_state(scene)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state0 = np.empty(mujoco.mj_stateSize(scene.model, spec))
-    mujoco.mj_getState(scene.model, data, state0, spec)
+    state0 = full_state(scene.model, data)
     control = None
     if scene.model.nu:
         control = random_controls(scene, freq, n, jax.random.key(0) if key is None else key)[0][None]

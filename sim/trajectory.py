@@ -42,7 +42,7 @@ from scipy.interpolate import make_interp_spline
 from tqdm.auto import tqdm
 
 from .scene import Scene
-from .signals import CHANNELS, TrueSignals, start_state
+from .signals import CHANNELS, TrueSignals, imu_columns, start_state
 
 COLUMNS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz")
 MIN_ROWS = 6
@@ -224,7 +224,7 @@ def trajectory_signals(scene: Scene, traj: Trajectory, freq: float, n: int, prog
     data = start_state(scene)
     data.qvel[:] = 0.0
     ts = traj.t[0] + np.arange(n) / freq
-    cols = np.concatenate([np.r_[i.gyro : i.gyro + 3, i.accel : i.accel + 3] for i in scene.imus])
+    cols = imu_columns(scene)
     out = np.empty((len(scene.imus), n, len(CHANNELS)))
     interp = Interpolant(traj)
     block = 4096

@@ -28,7 +28,7 @@ They give instantaneous readings: a scene loaded with IMU latency or sample-and-
 is refused.
 """
 
-from ..signals import CHUNK
+from ..signals import CHUNK, imu_columns
 from ._common import (
     BACKENDS,
     INIT_SALT,
@@ -37,10 +37,10 @@ from ._common import (
     check_args,
     first_input,
     get,
-    imu_columns,
     initial_qpos_qvel,
     initial_states,
     random_init,
+    scan_chunks,
     start_state,
 )
 
@@ -57,5 +57,6 @@ __all__ = [
     "initial_qpos_qvel",
     "initial_states",
     "random_init",
+    "scan_chunks",
     "start_state",
 ]

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from ..scene import Scene
-from ..signals import random_controls_jax, start_state
+from ..signals import full_state, random_controls_jax, start_state
 
 BACKENDS = ("capi", "mjx", "warp")
 _REQUIRES = {"capi": "mujoco", "mjx": "mujoco.mjx", "warp": "mujoco_warp"}
@@ -84,14 +84,35 @@ def initial_states(scene: Scene, b: int, init, model: mujoco.MjModel | None = No
     scene's keyframe with each world's qpos/qvel from ``init`` (default: the keyframe's). ``model``
     (default the scene's; :mod:`sim.backends.hold` passes its servo model, same sizes) sizes the state."""
     model = scene.model if model is None else model
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     data = start_state(scene)
     qpos, qvel = initial_qpos_qvel(scene, b, init)
-    state = np.empty((b, mujoco.mj_stateSize(model, spec)))
+    states = []
     for w in range(b):
         data.qpos[:], data.qvel[:] = qpos[w], qvel[w]
-        mujoco.mj_getState(model, data, state[w], spec)
-    return state
+        states.append(full_state(model, data))
+    return np.stack(states)
+
+
+def scan_chunks(run, d, x, total: int, chunk: int) -> jax.Array:
+    """The readings ``(total, ncols)`` of ``total`` samples stepped ``chunk`` samples at a time inside
+    a trace (the MJX rollouts): ``run(d, x, start, m) -> (d, x, y (m, ncols))`` steps the ``m``
+    samples from sample ``start`` on, carrying the physics ``d`` and the inputs' state ``x``. The
+    whole chunks run in one ``lax.scan`` (``start`` traced, one compiled chunk), the remainder after
+    it (``start`` a Python int), so a chunk's inputs are the most ever held at once."""
+    nfull, rem = divmod(total, chunk)
+    ys = []
+    if nfull:
+
+        def body(carry, c):
+            d, x = carry
+            d, x, y = run(d, x, c * chunk, chunk)
+            return (d, x), y
+
+        (d, x), y = jax.lax.scan(body, (d, x), jnp.arange(nfull))
+        ys.append(y.reshape(nfull * chunk, -1))
+    if rem:
+        ys.append(run(d, x, nfull * chunk, rem)[2])
+    return jnp.concatenate(ys) if len(ys) > 1 else ys[0]
 
 
 def random_init(scene: Scene, keys: jax.Array, *, qpos_std: float = 0.0, qvel_std: float = 0.0):
@@ -108,11 +129,6 @@ def random_init(scene: Scene, keys: jax.Array, *, qpos_std: float = 0.0, qvel_st
         qpos[b] = data.qpos
         mujoco.mj_integratePos(model, qpos[b], qpos_std * dq, 1.0)
     return jnp.asarray(qpos), jnp.asarray(data.qvel[None] + qvel_std * draws[:, 1])
-
-
-def imu_columns(scene: Scene) -> np.ndarray:
-    """The ``sensordata`` indices of every IMU's six channels, IMU by IMU in :data:`CHANNELS` order."""
-    return np.concatenate([np.r_[i.gyro : i.gyro + 3, i.accel : i.accel + 3] for i in scene.imus])
 
 
 def batch_controls(scene: Scene, freq: float, m: int, keys: jax.Array, start, x0=None):

@@ -40,7 +40,7 @@ from scipy.signal import lfilter
 from ..control import HOLD_TAU, Control, check, gauss_markov, servo_model
 from ..scene import Scene
 from ..signals import CHANNELS, CHUNK
-from . import check_args, imu_columns, initial_qpos_qvel, initial_states, start_state
+from . import check_args, imu_columns, initial_qpos_qvel, initial_states, scan_chunks, start_state
 
 HOLD_BACKENDS = ("capi", "mjx", "warp")
 STEP_BYTES = 1 << 28
@@ -230,7 +230,6 @@ def make_mjx_rollout(scene: Scene, freq: float, n: int, control: Control, chunk:
 
     d_ref = mjx.put_data(model, start_state(scene))
     u0 = jnp.asarray(u0)
-    nfull, rem = divmod(total, chunk)
     dt = scene.timestep
 
     def world(qpos, qvel, key):
@@ -246,20 +245,7 @@ def make_mjx_rollout(scene: Scene, freq: float, n: int, control: Control, chunk:
             d, y = jax.lax.scan(sample, d, u.reshape(m, k, nu))
             return d, x, y
 
-        x = jnp.zeros(nu)
-        ys = []
-        if nfull:
-
-            def body(carry, c):
-                d, x = carry
-                d, x, y = run(d, x, c * chunk, chunk)
-                return (d, x), y
-
-            (d, x), y = jax.lax.scan(body, (d, x), jnp.arange(nfull))
-            ys.append(y.reshape(nfull * chunk, -1))
-        if rem:
-            ys.append(run(d, x, nfull * chunk, rem)[2])
-        y = jnp.concatenate(ys) if len(ys) > 1 else ys[0]
+        y = scan_chunks(run, d, jnp.zeros(nu), total, chunk)
         return y[ns:].reshape(n, n_imu, len(CHANNELS)).transpose(1, 0, 2)
 
     def rollout(keys, qpos, qvel):

@@ -29,7 +29,7 @@ from mujoco import mjx
 
 from ..scene import Scene
 from ..signals import CHANNELS, CHUNK
-from . import batch_controls, check_args, first_input, imu_columns, start_state
+from . import batch_controls, check_args, first_input, imu_columns, scan_chunks, start_state
 
 _INTEGRATORS = {
     mujoco.mjtIntegrator.mjINT_EULER: mjx.euler,
@@ -93,7 +93,6 @@ def make_rollout(scene: Scene, freq: float, n: int, chunk: int = CHUNK):
     n_imu = len(scene.imus)
     _, sample = step_fns(scene)
     d_ref = mjx.put_data(model, start_state(scene))
-    nfull, rem = divmod(n, chunk)
 
     def world(qpos, qvel, key):
         d = d_ref.replace(qpos=qpos, qvel=qvel)
@@ -108,19 +107,7 @@ def make_rollout(scene: Scene, freq: float, n: int, chunk: int = CHUNK):
             return d, x, y
 
         x = first_input(scene, freq, key) if nu else jnp.zeros(0)
-        ys = []
-        if nfull:
-
-            def body(carry, c):
-                d, x = carry
-                d, x, y = run(d, x, c * chunk, chunk)
-                return (d, x), y
-
-            (d, x), y = jax.lax.scan(body, (d, x), jnp.arange(nfull))
-            ys.append(y.reshape(nfull * chunk, -1))
-        if rem:
-            ys.append(run(d, x, nfull * chunk, rem)[2])
-        y = jnp.concatenate(ys) if len(ys) > 1 else ys[0]
+        y = scan_chunks(run, d, x, n, chunk)
         return y.reshape(n, n_imu, len(CHANNELS)).transpose(1, 0, 2)
 
     def rollout(keys, qpos, qvel):
