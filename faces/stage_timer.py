@@ -23,6 +23,43 @@ def write(path: str, n: int, seed: int) -> None:
     np.savetxt(path, np.c_[np.arange(n) / 100.0, x, y], delimiter=",", header="time,gyro_x,gyro_y", comments="", fmt="%.9g")
 
 
+FIT_REST = "fit: trace, lower, run (the rest of the fit)"
+
+
+def _split_fit_stage(mark) -> None:
+    """Marks inside the fit stage, where the tree has the hooks (both guarded, so an older tree is
+    timed as before): after ``faces.programs._load`` (the program store's key and unpickle), and
+    around JAX's ``compile_or_get_cached`` (the executable: a compile-cache hit in a warm process,
+    XLA's compile in a cold one); what lies between is tracing, lowering and running, labelled
+    ``FIT_REST`` (the interval that ends at the command's "output" stage gets that label too)."""
+    import faces.programs
+
+    load = getattr(faces.programs, "_load", None)
+    if load is not None:
+
+        def timed_load(*a, **k):
+            out = load(*a, **k)
+            mark("fit: program store (key, unpickle)")
+            return out
+
+        faces.programs._load = timed_load
+    try:
+        from jax._src import compiler
+    except ImportError:
+        return
+    compile_ = getattr(compiler, "compile_or_get_cached", None)
+    if compile_ is None:
+        return
+
+    def timed_compile(*a, **k):
+        mark(FIT_REST)
+        out = compile_(*a, **k)
+        mark("fit: executable (compile-cache hit or compile)")
+        return out
+
+    compiler.compile_or_get_cached = timed_compile
+
+
 def time_stages(args: list[str]) -> None:
     import json
     import sys
@@ -51,6 +88,8 @@ def time_stages(args: list[str]) -> None:
 
     def patched(self, what):
         mark(what.split(" ")[0])
+        if what.startswith("fitting"):
+            _split_fit_stage(mark)  # from here on only: the stages before keep their own marks
         step(self, what)
 
     faces.progress.Stages.step = patched

@@ -73,7 +73,7 @@ STAGE_NAMES = {
     "import estimator, faces (equinox, ...)": "import estimator, faces (equinox, ...)",
     "reading": "CLI parser, checks",
     "fitting": "CSV parsing (numpy array)",
-    "output": "fit: program load, compile-cache hit, run, KF table",
+    "output": "fit: trace, lower, run (the rest of the fit)",  # faces/stage_timer.py's FIT_REST
     "end": "output (JSON object, text)",
 }
 
@@ -96,7 +96,7 @@ def stage_run(file: Path, cache: Path, tree: Path, extra_path: str = "") -> dict
     cpu = {"Python start (spawn to first line)": float("nan")}
     for (_, t0, c0), (name, t1, c1) in zip(marks[:-1], marks[1:], strict=True):
         label = STAGE_NAMES.get(name, name)
-        wall[label], cpu[label] = t1 - t0, c1 - c0
+        wall[label], cpu[label] = wall.get(label, 0.0) + t1 - t0, cpu.get(label, 0.0) + c1 - c0  # a stage may recur
     return {"wall": wall, "cpu": cpu} | {k: res[k] for k in ("scipy.linalg", "tqdm", "ml_dtypes")}
 
 
