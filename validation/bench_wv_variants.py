@@ -7,7 +7,9 @@ data, and its outputs to stay identical. The estimator (``estimator.wavelet_vari
 makes, per level j (half-width ``m = 2^(j-1)``), the next block sums ``S_j[t] = S_{j-1}[t] +
 S_{j-1}[t + m]`` (zero beyond N) by a dilated ``reduce_window``, then ``sum((S_j - 2 S_{j-1})^2)``
 over the valid ``t``. Any formulation that adds the same two operands gives the same ``S_j`` bit
-for bit, and leaving the final masked sum as it is keeps its order; the variants timed here do that:
+for bit; the final masked sum is written the same way, but XLA may fuse it differently once its
+producer changes (then its summation order, and the last bits, change: the report checks). The
+variants timed here:
 
 - ``pad+slice``: ``S + pad(S[m:], (0, m))``, one fused elementwise pass;
 - ``conv``: a two-tap dilated convolution with weights 1 (``1 * a + 1 * b`` is ``a + b`` exactly);
