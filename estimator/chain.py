@@ -190,6 +190,8 @@ class ChainLayout(Layout):
             return Drift(comp.mu / d)
         if comp.kind == "QN":
             return comp
+        if comp.kind == "OS":  # per-sample decay and frequency D times smaller, same variance
+            return type(comp)(comp.beta_dt / d, comp.omega / d, comp.sigma2)
         b = comp.beta_dt / d
         return GaussMarkov(jnp.exp(-b), comp.sigma2 * jnp.expm1(-2.0 * b) / jnp.expm1(-2.0 * comp.beta_dt), b)
 
@@ -209,6 +211,8 @@ class ChainLayout(Layout):
                 rows.append(x.gamma2 * rw)
             elif comp.kind == "DR":
                 rows.append(jnp.square(x.mu * self.op.d * dc) * jnp.square(tau) / 16.0)
+            elif comp.kind == "OS":
+                rows.append(os_chain_wv(x.beta_dt, x.omega, x.sigma2, self.op, self._levels(n_scales)))
             else:
                 rows.append(gm_chain_wv(x.beta_dt, x.stationary_variance, self.op, self._levels(n_scales)))
         return jnp.stack(rows)
@@ -270,6 +274,44 @@ def gm_chain_wv(beta_dt, s0, op: ChainOperator, levels: list[int]) -> Array:
     w_tail = jnp.where(k0 + i == 0, 1.0, 2.0) * _haar_weights(m[:, None], (k0 + i)[None, :])
     v2 = w_direct @ gam + gam[k0] * (w_tail @ rho2**i)
     return jnp.where(direct, v2, v1) / (tau * tau)
+
+
+def os_chain_wv(beta_dt, omega, s0, op: ChainOperator, levels: list[int]) -> Array:
+    """The output Haar WV of a damped oscillator (:mod:`sim.imu_models.oscillator`; internal
+    ``beta_dt``, ``omega`` rad/sample, variance ``s0``) through ``op`` at ``levels``.
+
+    Its autocovariance is ``Re[A exp(-b |k|)]`` with the complex ``b = beta_dt - i omega`` and
+    ``A = s0 (1 - i beta_dt / omega)``: the formulas of :func:`gm_chain_wv` hold term by term with
+    complex ``b`` (cosh, sinh and the geometric tail), the AR(1) closed form becoming
+    :func:`sim.imu_models.oscillator.unit_haar` at ``rho = exp(-b D)``; the real part is taken at
+    the end. The same switch to the direct sum (``beta_dt (L - 1) > GM_DIRECT``) bounds ``|cosh|``."""
+    from sim.imu_models.oscillator import unit_haar
+
+    lh, d, k0 = op.length, op.d, op.k0
+    r = jnp.asarray(_autocorr_np(op.h))
+    n = jnp.arange(-(lh - 1), lh, dtype=jnp.float64)
+    amp = s0 * (1.0 - 1j * beta_dt / omega)
+    direct = beta_dt * (lh - 1) > GM_DIRECT
+    b1 = jnp.where(direct, 1e-3, beta_dt) - 1j * omega
+    c = jnp.sum(r * jnp.cosh(b1 * n))
+    ks = jnp.arange(-(k0 - 1), k0) if k0 > 0 else jnp.arange(0)
+    p = jnp.abs(ks)[:, None] * d + n[None, :]
+    delta = -2.0 * jnp.sum(jnp.where(p < 0, r[None, :] * jnp.sinh(b1 * jnp.abs(p)), 0.0), axis=1)
+    b2 = jnp.where(direct, beta_dt, 2.0 * GM_DIRECT) - 1j * omega
+    kk = jnp.arange(k0 + 1)
+    gam = jnp.sum(r[None, :] * jnp.exp(-b2 * jnp.abs(kk[:, None] * d + n[None, :])), axis=1)
+    rho2 = jnp.exp(-b2 * d)
+    n_tail = 4 * k0 + 8
+    m = 2.0 ** (jnp.asarray(levels, jnp.float64) - 1.0)
+    tau = 2.0 * m
+    f_unit = tau * tau * unit_haar(jnp.exp(-b1 * d), tau)
+    v1 = c * f_unit + _haar_weights(m[:, None], ks[None, :]) @ delta
+    w_direct = jnp.where(kk == 0, 1.0, 2.0) * _haar_weights(m[:, None], kk[None, :])
+    w_direct = jnp.where(kk < k0, w_direct, 0.0)
+    i = jnp.arange(n_tail)
+    w_tail = jnp.where(k0 + i == 0, 1.0, 2.0) * _haar_weights(m[:, None], (k0 + i)[None, :])
+    v2 = w_direct @ gam + gam[k0] * (w_tail @ rho2**i)
+    return jnp.real(amp * jnp.where(direct, v2, v1)) / (tau * tau)
 
 
 def _autocorr_np(h: tuple[float, ...]) -> list[float]:

@@ -91,7 +91,10 @@ def default_candidates(max_gm: int = MAX_GM) -> list[tuple[str, ...]]:
     DR) and up to ``max_gm`` of each kind that may (GM): 63 models for ``max_gm = 3``, in
     canonical order of kinds, sorted by number of parameters then name. The kinds are those of
     the registry (:data:`sim.imu_models.PROCESSES`)."""
-    ranges = [range(max_gm + 1) if cls.repeatable else range(2) for cls in PROCESSES.values()]
+    ranges = [
+        (range(max_gm + 1) if cls.repeatable else range(2)) if cls.in_default_candidates else range(1)
+        for cls in PROCESSES.values()
+    ]
     out = []
     for counts in itertools.product(*ranges):
         kinds = tuple(k for k, c in zip(PROCESSES, counts, strict=True) for _ in range(c))

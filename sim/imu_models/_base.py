@@ -128,6 +128,9 @@ class NoiseProcess(eqx.Module):
     """True for a deterministic linear trend (DR): its Haar coefficients are a constant ``c_j`` per scale,
     whose cross term ``2 c_j mean_t W_{j,t}`` with the stochastic part adds to the covariance of the WV
     (:mod:`estimator.trend`)."""
+    in_default_candidates: ClassVar[bool] = True
+    """Whether ``gmwm select``'s default candidate set includes the process (False for a term a user
+    adds when the data show it, such as a resonance: OS)."""
     kf_positive: ClassVar[tuple[str, ...]] = ()
     """KF parameters that are not amplitudes (GM's tau) and may not be 0 in an IMU specification,
     where a zero amplitude means an absent term."""
