@@ -168,6 +168,21 @@ def parse_terms(block, where: str) -> tuple[tuple[str, dict[str, float]], ...]:
     return tuple(out)
 
 
+def _check_nyquist(terms, rate, internal: bool, where: str) -> None:
+    """A term's frequency (OS's f0) must lie below the Nyquist frequency of the rate it is sampled at:
+    the chain's internal_freq, else the spec's freq (unchecked here when the spec gives none)."""
+    if rate is None:
+        return
+    for i, (kind, params) in enumerate(terms):
+        for name in PROCESSES[kind].kf_below_nyquist:
+            if not params[name] < 0.5 * float(rate):
+                which = "the chain's internal_freq" if internal else "freq"
+                raise ValueError(
+                    f"{where}.terms[{i}].{name}: {params[name]:g} Hz is not below the Nyquist frequency "
+                    f"{which} / 2 = {0.5 * float(rate):g} Hz of the rate the {kind} term is sampled at"
+                )
+
+
 def spec_from_dict(raw: Mapping, origin: str = "<dict>") -> IMUSpec:
     """Validate a specification (see the module docstring); errors name the bad entry."""
     if not isinstance(raw, Mapping):
@@ -196,7 +211,9 @@ def spec_from_dict(raw: Mapping, origin: str = "<dict>") -> IMUSpec:
         chain = parse_chain(block["chain"], f"{where}.chain") if "chain" in block else None
         if chain is not None and freq is not None:
             chain.decimation(float(freq))
-        channels.append(ChannelSpec(name, unit, parse_terms(block, where), chain))
+        terms = parse_terms(block, where)
+        _check_nyquist(terms, chain.internal_freq if chain is not None else freq, chain is not None, where)
+        channels.append(ChannelSpec(name, unit, terms, chain))
     sources = raw.get("sources", {})
     rng = raw.get("range", {})
     if not isinstance(rng, Mapping) or set(rng) - set(UNITS):

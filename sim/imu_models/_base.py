@@ -132,6 +132,10 @@ class NoiseProcess(eqx.Module):
     """Whether ``gmwm select``'s default candidate set includes the process (False for a term a user
     adds when the data show it, such as a resonance: OS)."""
     kf_positive: ClassVar[tuple[str, ...]] = ()
+    kf_below_nyquist: ClassVar[tuple[str, ...]] = ()
+    """KF parameters that are frequencies (Hz) and must lie below the Nyquist frequency of the rate the
+    process is sampled at (OS's f0): an IMU specification checks them against its freq, or its chain's
+    internal_freq."""
     """KF parameters that are not amplitudes (GM's tau) and may not be 0 in an IMU specification,
     where a zero amplitude means an absent term."""
     param_names: ClassVar[tuple[str, ...]]

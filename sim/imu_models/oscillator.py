@@ -89,6 +89,7 @@ class Oscillator(NoiseProcess):
     kf_units: ClassVar[dict[str, str]] = {"sigma": "◇", "f0": "Hz", "tau": "s"}
     param_links: ClassVar[dict[str, Link]] = {"omega": LOGIT_PI}
     kf_positive: ClassVar[tuple[str, ...]] = ("f0", "tau")
+    kf_below_nyquist: ClassVar[tuple[str, ...]] = ("f0",)
     amplitude_index: ClassVar[int] = 2
     help_card: ClassVar[str] = r"""
 <h5>1) Continuous-time model (damped oscillator, second-order Gauss–Markov)</h5>
