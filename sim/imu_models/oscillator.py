@@ -115,7 +115,9 @@ $$\beta\Delta t = \alpha/f, \qquad \omega = 2\pi f_0 / f, \qquad \sigma^2 = s_0,
         if is_concrete(self.omega):
             w = jnp.asarray(self.omega)
             if not bool(jnp.all(jnp.isfinite(w) & (w > 0) & (w < jnp.pi))):
-                raise ValueError(f"OS: omega must lie in (0, pi) rad/sample (below the Nyquist frequency), got {w.tolist()!r}")
+                raise ValueError(
+                    f"OS: omega must lie in (0, pi) rad/sample (below the Nyquist frequency), got {w.tolist()!r}"
+                )
 
     @classmethod
     def from_continuous(cls, sigma: ArrayLike, f0: ArrayLike, tau: ArrayLike, freq: ArrayLike) -> Oscillator:
@@ -148,7 +150,11 @@ $$\beta\Delta t = \alpha/f, \qquad \omega = 2\pi f_0 / f, \qquad \sigma^2 = s_0,
     def autocovariance(self, k: ArrayLike) -> Array:
         """``gamma(k) = sigma2 exp(-beta_dt |k|) [cos(omega k) + (beta_dt / omega) sin(omega |k|)]``."""
         k = jnp.abs(as_float(k))
-        return self.sigma2 * jnp.exp(-self.beta_dt * k) * (jnp.cos(self.omega * k) + self.beta_dt / self.omega * jnp.sin(self.omega * k))
+        return (
+            self.sigma2
+            * jnp.exp(-self.beta_dt * k)
+            * (jnp.cos(self.omega * k) + self.beta_dt / self.omega * jnp.sin(self.omega * k))
+        )
 
     def difference_spectrum(self, f: ArrayLike) -> Array:
         """``4 sin^2(pi f) Re[A (1 - z^2) / ((1 - z e^{-i theta})(1 - z e^{i theta}))]``, ``theta = 2 pi f``

@@ -20,7 +20,14 @@ FILES = sorted(LIBRARY.glob("*.json"))
 TOP_KEYS = {"name", "title", "description", "freq", "duration", "sources", "gyro", "accel"}
 AXIS_BLOCKS = {f"{s}_{a}" for s in ("gyro", "accel") for a in "xyz"}
 UNITS = {"gyro": "rad/s", "accel": "m/s^2"}
-KF_KEYS = {"WN": {"sqrt_q"}, "RW": {"sqrt_q"}, "GM": {"sqrt_q", "tau"}, "QN": {"Q"}, "DR": {"omega"}}
+KF_KEYS = {
+    "WN": {"sqrt_q"},
+    "RW": {"sqrt_q"},
+    "GM": {"sqrt_q", "tau"},
+    "QN": {"Q"},
+    "DR": {"omega"},
+    "OS": {"sigma", "f0", "tau"},
+}
 DOC_KEYS = {"kind", "source", "datasheet", "note"}
 ONCE = ("WN", "RW", "QN", "DR")
 
@@ -37,6 +44,7 @@ WHITE = {  # -> unit/sqrt(Hz)
 }
 RANDOM_WALK = {"deg/h/sqrt(h)": DEG / 3600.0 / 60.0, "m/s/h/sqrt(h)": 1.0 / 3600.0 / 60.0}  # -> unit/sqrt(s)
 BIAS = {"deg/h": DEG / 3600.0, "deg/s": DEG, "mg": 1e-3 * G0, "ug": 1e-6 * G0}  # -> unit
+OSC = {"deg/s (stationary sd)": DEG, "mg (stationary sd)": 1e-3 * G0}  # OS sigma -> unit
 
 
 def _lsb(value: float, unit: str) -> float:
@@ -150,7 +158,7 @@ def test_terms(path: Path):
         assert isinstance(sheet.get("figure"), str) and sheet["figure"].strip(), at
         assert isinstance(sheet.get("unit"), str) and sheet["unit"].strip(), at
         assert _positive_finite(sheet.get("value")), f"{at}: datasheet value {sheet.get('value')!r}"
-        if kind in ("GM", "QN"):  # a modelling choice was made: it must be stated
+        if kind in ("GM", "QN", "OS"):  # a modelling choice was made: it must be stated
             assert isinstance(term.get("note"), str) and len(term["note"]) > 40, f"{at}: {kind} needs a note"
         if "note" in term:
             assert isinstance(term["note"], str) and term["note"].strip(), at
@@ -179,6 +187,9 @@ def test_kf_values_follow_from_datasheet(path: Path):
             # stationary std sigma_b = sqrt(q tau / 2)
             expected = {"sqrt_q": sigma_b * math.sqrt(2.0 / term["tau"])}
             assert _close(math.sqrt(term["sqrt_q"] ** 2 * term["tau"] / 2.0), sigma_b), at
+        elif kind == "OS":  # a fitted resonance: its stationary sd in the data's unit
+            assert unit in OSC, f"{at}: no oscillator conversion for {unit!r}"
+            expected = {"sigma": value * OSC[unit]}
         else:  # DR: printed as a rate in the SI unit per second
             expected = {"omega": value}
         for k, v in expected.items():

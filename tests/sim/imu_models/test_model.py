@@ -29,7 +29,7 @@ def test_parse_errors_name_the_term_and_list_valid_ones(spec, needle):
         parse_model(spec)
     assert needle in str(err.value)
     if "unknown" in needle:
-        assert "valid terms: WN, QN, GM, RW, DR" in str(err.value)
+        assert "valid terms: WN, QN, GM, OS, RW, DR" in str(err.value)
 
 
 def test_model_wv_is_sum_and_simulation_is_sum_of_components():

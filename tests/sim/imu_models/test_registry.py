@@ -20,9 +20,9 @@ def test_the_interface_is_abstract():
     } <= NoiseProcess.__abstractmethods__
 
 
-def test_the_five_processes_are_registered_in_canonical_order():
-    assert list(PROCESSES) == ["WN", "QN", "GM", "RW", "DR"]
-    assert [k for k, c in PROCESSES.items() if c.repeatable] == ["GM"]
+def test_the_six_processes_are_registered_in_canonical_order():
+    assert list(PROCESSES) == ["WN", "QN", "GM", "OS", "RW", "DR"]
+    assert [k for k, c in PROCESSES.items() if c.repeatable] == ["GM", "OS"]
 
 
 @pytest.mark.parametrize("kind", ["WN", "QN", "GM", "RW", "DR"])
@@ -59,4 +59,4 @@ def test_bad_registrations_are_refused():
         register(Nameless)
     with pytest.raises(ValueError, match="'WN' is already registered by WhiteNoise"):
         register(type("Again", (PROCESSES["WN"],), {}))
-    assert list(PROCESSES) == ["WN", "QN", "GM", "RW", "DR"]
+    assert list(PROCESSES) == ["WN", "QN", "GM", "OS", "RW", "DR"]
