@@ -112,6 +112,9 @@ def fit_row(x, c: str, model: str, freq: float, op: ChainOperator) -> tuple[str,
     gm_text, bias_text = [], "-"
     slow = []
     for k, kind in enumerate(kinds):
+        if kind == "OS":  # the resonance: its frequency, decay time and sd in the data's unit
+            os_kf = {k2: float(v) for k2, v in kf[k].items()}
+            gm_text.append(f"OS {os_kf['f0']:.3g} Hz, tau {os_kf['tau']:.3g} s, sd {os_kf['sigma'] * bscale:.3g} {bunit}")
         if kind != "GM":
             continue
         tau = float(kf[k]["tau"])
@@ -167,7 +170,11 @@ def main(argv=None) -> int:
     ap.add_argument("--data", default=str(DATA))
     ap.add_argument("--grade", default="adis16405-run1")
     ap.add_argument("--channels", default=",".join(CHANNELS))
-    ap.add_argument("--model", default="WN+GM+RW")
+    ap.add_argument(
+        "--model",
+        default="WN+GM+RW",
+        help="the model of every channel, then CHANNEL=MODEL overrides, e.g. WN+GM+RW,gyro_z=WN+GM+OS+RW",
+    )
     ap.add_argument("--out", default=None)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--wv-only", action="store_true", help="only the simulated-vs-real WV shares (no fits)")
@@ -181,6 +188,8 @@ def main(argv=None) -> int:
     run = read_run(path)
     freq = 100.0
     chans = args.channels.split(",")
+    default_model, *overrides = args.model.split(",")
+    models = {c: default_model for c in CHANNELS} | dict(o.split("=", 1) for o in overrides)
     n = len(run[chans[0]])
     spec = load_spec(args.grade)
     typical = load_spec(TYPICAL)
@@ -223,13 +232,13 @@ def main(argv=None) -> int:
             "",
             f"Chain-aware fits, model {args.model}, chain of `{args.grade}`; 95% asymptotic intervals:",
             "",
-            "| channel | lag-one | WN density | ARW / VRW [95% CI] | datasheet (typical) | GM tau [s] | "
+            "| channel | lag-one | WN density | ARW / VRW [95% CI] | datasheet (typical) | GM tau [s] / OS | "
             "bias instability | objective | GOF p |",
             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         ]
         for c in chans:
             op = ChainOperator.from_chain(spec.channel(c).chain, freq)
-            row, extra = fit_row(jnp.asarray(run[c]), c, args.model, freq, op)
+            row, extra = fit_row(jnp.asarray(run[c]), c, models[c], freq, op)
             out.append(row)
             print(row, extra["kf"], flush=True)
     if args.select:
