@@ -285,7 +285,15 @@ def candidates_core(u_all, obj_all, nu_hat, tau, whiten, freq, layout, eq, count
     full = jnp.ones(layout.n_components)
     # the union's covariance and every candidate's own, all in one pass over the frequencies
     covs = model_covariances(layout, jnp.vstack([u_c, u_all[-1:]]), jnp.vstack([mask_c, full[None, :]]), nu_hat, n, eff)
-    cov_union = covs[-1]
+    return candidate_criteria(u_c, obj_c, mask_c, covs[:-1], covs[-1], nu_hat, tau, whiten, freq, layout, level)
+
+
+def candidate_criteria(u_c, obj_c, mask_c, own_covs, cov_union, nu_hat, tau, whiten, freq, layout: Layout, level):
+    """Per candidate (fits ``u_c``, objectives, masks, own covariances ``own_covs``): its goodness of fit
+    under the union's ``cov_union``, the optimism's trace ``2 tr(Omega G (d theta_hat / d nu_hat) V)``,
+    the rank charge ``2 (p - rank)``, boundary flags and asymptotic links. Traceable; ``nu_hat``,
+    ``tau``, ``whiten`` and the covariances may be a stack of replicates (block-diagonal), as in
+    :func:`estimator.replicates_select.select_replicates`."""
     omega = whiten.T @ whiten
 
     def per_candidate(args):
@@ -298,7 +306,7 @@ def candidates_core(u_all, obj_all, nu_hat, tau, whiten, freq, layout, eq, count
         lk = asymptotic_links(layout, u, mask, tau, whiten, own_cov, freq)
         return p_value, trace, 2.0 * (p - rank), _boundary(layout, u, tau, mask), lk
 
-    p_value, trace, charge, edge, lk = jax.lax.map(per_candidate, (u_c, obj_c, mask_c, covs[:-1]), batch_size=8)
+    p_value, trace, charge, edge, lk = jax.lax.map(per_candidate, (u_c, obj_c, mask_c, own_covs), batch_size=8)
     z = jax.scipy.special.ndtri(0.5 + 0.5 * level)
     return dict(
         u=u_c, objective=obj_c, mask=mask_c, p_value=p_value, trace=trace, charge=charge, at_boundary=edge, links=lk, z=z
@@ -464,6 +472,13 @@ def dominance_wic(p, objective, optimism) -> list[float]:
         if dominating:
             wic[i] = max(wic[i], max(dominating))
     return wic
+
+
+def rank_candidates(cands, out, optimism, criterion, union, freq, wv, weighting, b) -> Selection:
+    """The :class:`Selection` of ``cands`` from their criteria's terms ``out`` (:func:`candidate_criteria`
+    plus the fits) and ``optimism``; ``wv`` gives ``n``, ``levels`` and ``robust`` (for replicates: the
+    total sample count and the stacked scale count)."""
+    return _rank(cands, out, optimism, criterion, union, freq, wv, weighting, b)
 
 
 def _rank(cands, out, optimism, criterion, union, freq, wv, weighting, b) -> Selection:

@@ -7,6 +7,7 @@ import os
 import sys
 from pathlib import Path
 
+from faces.chain_args import add_chain_arguments, checked_chain
 from faces.io import add_input_arguments
 
 
@@ -54,19 +55,7 @@ def add_parser(sub) -> None:
         choices=["gmwm", "mle"],
         help="gmwm (default) or mle: Whittle maximum likelihood of the differences, started from GMWM",
     )
-    p.add_argument(
-        "--chain",
-        default=None,
-        metavar="SPEC",
-        help="fit through the signal chain of the --column channel, from an IMU spec file, a library "
-        "grade or a dataset's truth.json (its filter and decimation; see sim/chain.py)",
-    )
-    p.add_argument(
-        "--scales",
-        default=None,
-        metavar="JMIN:JMAX",
-        help="fit the levels JMIN..JMAX only (e.g. 3:18: drop the scales an output filter shapes)",
-    )
+    add_chain_arguments(p, "fit")
     p.set_defaults(func=run)
 
 
@@ -139,20 +128,15 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--method mle takes none of --ci, --robust, --plot (they apply to the GMWM fit)")
     if args.ci == "bootstrap" and n_boot < 2:
         raise ValueError(f"--B must be an integer >= 2 (bootstrap replications), got {n_boot}")
-    if isinstance(args.file, list) and len(args.file) > 1:  # replicates: one model for several recordings
+    n_files = len(args.file) if isinstance(args.file, list) else 1
+    boot = "--ci bootstrap" if args.ci == "bootstrap" else None
+    chain = checked_chain(args, boot, "--ci asymptotic", n_files)  # checked before the file is read
+    if n_files > 1:  # replicates: one model for several recordings
         from faces.replicates_cmd import run_replicates
 
         return run_replicates(args)
     if isinstance(args.file, list):
         args.file = args.file[0]
-    chain = None
-    if args.chain is not None or args.scales is not None:
-        from estimator.chain import as_operator, load_chain
-
-        if args.ci == "bootstrap":
-            raise ValueError("--ci bootstrap is not available with --chain or --scales (use --ci asymptotic)")
-        if args.chain is not None:
-            chain = as_operator(load_chain(args.chain, args.column), args.freq)  # checked before the file is read
     from faces.progress import Stages
 
     bar = Stages("gmwm fit", 3 + (args.ci is not None))

@@ -101,8 +101,15 @@ def read_replicates(args: argparse.Namespace) -> list:
 
 def _text(res, d: dict, unit: str) -> str:
     from faces.fit_cmd import summary
-    from faces.report import table
 
+    head = summary(res, unit, d).replace(
+        f"GMWM fit of {d['model']}", f"Joint GMWM fit of {d['model']} to {len(d['replicates'])} recordings", 1
+    )
+    return "\n".join([head, "", agreement_text(d, d["model"])])
+
+
+def replicate_rows(d: dict) -> tuple[list[str], list[list[str]]]:
+    """The per-run table of a joint fit's object ``d``: file, N, J, Q_r, h_r, p_r, worst scales (z)."""
     rows = []
     for rep in d["replicates"]:
         worst = ", ".join(f"{w['tau']:.3g} s ({w['z']:+.1f})" for w in rep["worst_scales"])
@@ -118,37 +125,40 @@ def _text(res, d: dict, unit: str) -> str:
                 worst,
             ]
         )
+    return ["file", "N", "J", "Q_r", "h_r", "p_value", "worst scales (z)"], rows
+
+
+def verdict(d: dict, model: str) -> str:
+    """What the agreement test says about the runs of ``d`` under ``model``, in one line."""
     jp = d["joint_p_value"]
     if jp is None:
-        verdict = "agreement test: n/a"
-    elif jp >= 0.05:
-        verdict = (
-            f"agreement test: joint p-value {jp:.3g}: the runs are consistent with one {d['model']} model (at the 5% level)"
+        return "agreement test: n/a"
+    if jp >= 0.05:
+        return f"agreement test: joint p-value {jp:.3g}: the runs are consistent with one {model} model (at the 5% level)"
+    worst = min(d["replicates"], key=lambda r: r["p_value"] if r["p_value"] is not None else 1.0)
+    small = [r["file"] for r in d["replicates"] if r["p_value"] is not None and r["p_value"] < 0.05]
+    return (
+        f"agreement test: joint p-value {jp:.3g}: the runs depart from one {model} model more than noise "
+        f"explains; {len(small)} of {len(d['replicates'])} runs have p < 0.05, the smallest {worst['file']}"
+        + (
+            " (all runs alike: more likely a model wrong for the sensor than one bad run)"
+            if len(small) == len(d["replicates"]) > 1
+            else ""
         )
-    else:
-        worst = min(d["replicates"], key=lambda r: r["p_value"] if r["p_value"] is not None else 1.0)
-        small = [r["file"] for r in d["replicates"] if r["p_value"] is not None and r["p_value"] < 0.05]
-        verdict = (
-            f"agreement test: joint p-value {jp:.3g}: the runs depart from one {d['model']} model more than noise "
-            f"explains; {len(small)} of {len(d['replicates'])} runs have p < 0.05, the smallest {worst['file']}"
-            + (
-                " (all runs alike: more likely a model wrong for the sensor than one bad run)"
-                if len(small) == len(d["replicates"]) > 1
-                else ""
-            )
-        )
-    head = summary(res, unit, d).replace(
-        f"GMWM fit of {d['model']}", f"Joint GMWM fit of {d['model']} to {len(d['replicates'])} recordings", 1
     )
+
+
+def agreement_text(d: dict, model: str) -> str:
+    """The per-run table (Q_r, h_r, p_r, worst scales) and the agreement test's verdict for ``model``."""
+    from faces.report import table
+
     return "\n".join(
         [
-            head,
-            "",
             "Replicates (Q_r: the run's share of the objective, h_r its effective dof; worst scales: standardised "
             "residual z)",
-            table(["file", "N", "J", "Q_r", "h_r", "p_value", "worst scales (z)"], rows),
+            table(*replicate_rows(d)),
             "",
-            verdict,
+            verdict(d, model),
         ]
     )
 
@@ -190,46 +200,45 @@ def plot_replicates(res, names, path, title="") -> None:
     plt.close(fig)
 
 
-def run_replicates(args: argparse.Namespace) -> int:
-    """``gmwm fit`` with several files (the single-file path is :func:`faces.fit_cmd.run`)."""
-    from faces.fit_cmd import add_intervals, enable_compile_cache
-    from faces.io import dumps, write_atomic
-
-    if args.ci == "bootstrap":
-        n_boot = 100 if args.B is None else args.B
-    xs = read_replicates(args)
-    names = [str(f) for f in args.file]
-
-    enable_compile_cache()
+def joint_fit_object(
+    xs,
+    names: list[str],
+    column,
+    model: str,
+    freq: float,
+    *,
+    robust: bool = False,
+    eff: float = 0.6,
+    weighting: str = "diag",
+    levels: int | None = None,
+    ci: str | None = None,
+    n_boot: int = 100,
+    seed: int = 0,
+):
+    """``(JointFit, its JSON object)``: the joint fit of the series ``xs`` (named ``names``), with the
+    asymptotic or bootstrap intervals when ``ci``: the object of ``gmwm fit FILE1 FILE2 ... --json``
+    and of the app's joint fit."""
     from estimator.replicates import fit_replicates
+    from faces.fit_cmd import add_intervals
 
-    res = fit_replicates(
-        xs,
-        args.model,
-        args.freq,
-        robust=args.robust,
-        eff=args.eff,
-        weighting=args.weighting,
-        levels=args.levels,
-        names=names,
-    )
-    obj = res.to_dict(names) | {"file": names, "column": args.column}
-    if args.ci == "asymptotic":
+    res = fit_replicates(xs, model, freq, robust=robust, eff=eff, weighting=weighting, levels=levels, names=names)
+    obj = res.to_dict(names) | {"file": names, "column": column}
+    if ci == "asymptotic":
         from estimator.replicates import joint_asymptotic_intervals
 
         obj = add_intervals(obj, joint_asymptotic_intervals(res), {})
-    elif args.ci == "bootstrap":
+    elif ci == "bootstrap":
         import jax.numpy as jnp
 
         from estimator.replicates import joint_bootstrap
 
-        boot = joint_bootstrap(res, args.seed, n_boot)
+        boot = joint_bootstrap(res, seed, n_boot)
         obj = add_intervals(
             obj,
             boot.intervals,
             {
                 "B": n_boot,
-                "seed": args.seed,
+                "seed": seed,
                 "bootstrap_p_value": float(boot.p_value),
                 "converged": float(jnp.mean(boot.converged)),
                 "bootstrap_agreement_p_value": float(boot.agreement_p_value),
@@ -237,6 +246,32 @@ def run_replicates(args: argparse.Namespace) -> int:
         )
         for rep, pb in zip(obj["replicates"], boot.run_p_value.tolist(), strict=True):
             rep["bootstrap_p_value"] = pb
+    return res, obj
+
+
+def run_replicates(args: argparse.Namespace) -> int:
+    """``gmwm fit`` with several files (the single-file path is :func:`faces.fit_cmd.run`)."""
+    from faces.fit_cmd import enable_compile_cache
+    from faces.io import dumps, write_atomic
+
+    xs = read_replicates(args)
+    names = [str(f) for f in args.file]
+
+    enable_compile_cache()
+    res, obj = joint_fit_object(
+        xs,
+        names,
+        args.column,
+        args.model,
+        args.freq,
+        robust=args.robust,
+        eff=args.eff,
+        weighting=args.weighting,
+        levels=args.levels,
+        ci=args.ci,
+        n_boot=100 if args.B is None else args.B,
+        seed=args.seed,
+    )
     text = dumps(obj)
     if args.out:
         write_atomic(args.out, text + "\n")
@@ -246,4 +281,51 @@ def run_replicates(args: argparse.Namespace) -> int:
         print(_text(res, obj, args.unit))
     if args.plot:
         plot_replicates(res, names, args.plot, title=f"{len(names)} recordings [{args.column or 0}]: {obj['model']}")
+    return 0
+
+
+def run_select_replicates(args: argparse.Namespace, cands: list[str] | None) -> int:
+    """``gmwm select`` with several files: every candidate fitted jointly
+    (:func:`estimator.replicates_select.select_replicates`), ranked by ``--criterion``, and the chosen
+    model's agreement test. The files are checked as for ``gmwm fit FILE1 FILE2 ...``."""
+    from faces.fit_cmd import enable_compile_cache
+    from faces.io import dumps, write_atomic
+    from faces.progress import Stages
+    from faces.select_cmd import report
+
+    if args.criterion == "bootstrap":
+        raise ValueError("--criterion bootstrap is not available with several files (use hq, bic or asymptotic)")
+    bar = Stages("gmwm select", 5)
+    bar.step(f"reading {len(args.file)} files")
+    xs = read_replicates(args)
+    names = [str(f) for f in args.file]
+    enable_compile_cache()
+    from estimator.replicates_select import select_replicates
+
+    bar.step("wavelet variances of the runs")
+    res = select_replicates(
+        xs,
+        args.freq,
+        cands,
+        criterion=args.criterion,
+        max_gm=args.max_gm,
+        robust=args.robust,
+        eff=args.eff,
+        weighting=args.weighting,
+        levels=args.levels,
+        names=names,
+        progress=bar.step,
+    )
+    obj = res.to_dict(names) | {"file": names, "column": args.column}
+    text = dumps(obj)
+    bar.close()
+    if args.out:
+        write_atomic(args.out, text + "\n")
+    if args.json:
+        print(text)
+    else:
+        head = report(res.selection, args.unit, args.top).replace(
+            "\n", f" (joint fit of {len(names)} recordings, N = total samples)\n", 1
+        )
+        print(head + "\n\n" + f"The chosen {res.best}, fitted jointly:\n" + agreement_text(obj, res.best))
     return 0

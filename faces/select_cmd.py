@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 
+from faces.chain_args import add_chain_arguments, checked_chain
 from faces.io import add_input_arguments
 
 CRITERIA = ("asymptotic", "bootstrap", "hq", "bic")
@@ -15,7 +16,7 @@ DEFAULT_CRITERION = "hq"
 
 def add_parser(sub) -> None:
     p = sub.add_parser("select", help="choose a noise model by the Wavelet Information Criterion (WIC)")
-    add_input_arguments(p)
+    add_input_arguments(p, many=True)
     p.add_argument("--freq", type=float, required=True, help="sampling frequency in Hz")
     p.add_argument(
         "--candidates",
@@ -38,19 +39,7 @@ def add_parser(sub) -> None:
     p.add_argument("--eff", type=float, default=0.6, help="Gaussian efficiency of the robust estimator")
     p.add_argument("--weighting", default="diag", choices=["diag", "full"])
     p.add_argument("--levels", type=int, default=None, help="number of scales J (default floor(log2 N) - 1)")
-    p.add_argument(
-        "--chain",
-        default=None,
-        metavar="SPEC",
-        help="rank every candidate through the signal chain of the --column channel, from an IMU spec file, a "
-        "library grade or a dataset's truth.json (its filter and decimation; see sim/chain.py)",
-    )
-    p.add_argument(
-        "--scales",
-        default=None,
-        metavar="JMIN:JMAX",
-        help="rank on the levels JMIN..JMAX only (e.g. 3:18: drop the scales an output filter shapes)",
-    )
+    add_chain_arguments(p, "select")
     p.add_argument("--top", type=int, default=5, help="print the KF tables of the best TOP models (default 5)")
     p.add_argument("--unit", default="◇", help="the signal's unit in the KF tables, e.g. rad/s (default ◇)")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object")
@@ -92,16 +81,13 @@ def run(args: argparse.Namespace) -> int:
         from estimator.selection import parse_candidates
 
         cands = ["+".join(k) for k in parse_candidates(args.candidates)]  # bad terms fail before the file is read
-    chain = None
-    if args.chain is not None or args.scales is not None:
-        from estimator.chain import as_operator, load_chain, parse_scales
+    boot = "--criterion bootstrap" if args.criterion == "bootstrap" else None
+    chain = checked_chain(args, boot, "asymptotic", len(args.file))  # checked before the file is read
+    if len(args.file) > 1:  # replicates: every candidate fitted jointly to several recordings
+        from faces.replicates_cmd import run_select_replicates
 
-        if args.criterion == "bootstrap":
-            raise ValueError("--criterion bootstrap is not available with --chain or --scales (use asymptotic)")
-        if args.scales is not None:
-            parse_scales(args.scales, 10**6)  # the syntax now; the levels once the file's length is known
-        if args.chain is not None:
-            chain = as_operator(load_chain(args.chain, args.column), args.freq)  # checked before the file is read
+        return run_select_replicates(args, cands)
+    args.file = args.file[0]
     from faces.progress import Stages
 
     bar = Stages("gmwm select", 4 + (args.criterion == "bootstrap"))

@@ -1,0 +1,91 @@
+"""``gmwm select FILE1 FILE2 ...``: every candidate fitted jointly, ranked by the single selection's
+criterion, the chosen model's agreement test, and bad input as for ``gmwm fit FILE1 FILE2 ...``."""
+
+import json
+
+import jax
+import jax.numpy as jnp
+import pytest
+
+from faces.cli import main
+from faces.io import read_column
+from sim.imu_models import NoiseModel
+
+MODEL = NoiseModel.from_continuous("WN+RW", [{"sqrt_q": 1e-2}, {"sqrt_q": 1e-2}], 100.0)
+CANDS = "WN,WN+RW"
+
+
+def _file(path, n, seed, name="gyro", t=None):
+    x = MODEL.simulate(jax.random.key(seed), n)
+    if t is None:
+        path.write_text(f"{name}\n" + "\n".join(f"{float(v):.10e}" for v in x) + "\n")
+    else:
+        path.write_text(f"t,{name}\n" + "\n".join(f"{i / t:.10g},{float(v):.10e}" for i, v in enumerate(x)) + "\n")
+    return path
+
+
+def test_select_replicates_json_and_text(tmp_path, capsys):
+    from estimator.replicates import fit_replicates
+
+    files = [_file(tmp_path / f"run{i}.csv", n, i) for i, n in enumerate((2048, 4096, 2048))]
+    out_file = tmp_path / "sel.json"
+    args = ["select", *map(str, files), "--column", "gyro", "--freq", "100", "--candidates", CANDS]
+    assert main(args + ["--json", "--out", str(out_file), "--criterion", "hq"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out == json.loads(out_file.read_text())
+    assert out["best"] == "WN+RW" and out["n"] == 8192 and out["levels"] == 10 + 11 + 10
+    assert [r["model"] for r in out["ranking"]] == ["WN+RW", "WN"]
+    assert out["file"] == [str(f) for f in files]
+    assert [r["file"] for r in out["replicates"]] == [str(f) for f in files]
+    assert [r["n"] for r in out["replicates"]] == [2048, 4096, 2048]
+    # the agreement test is the joint fit of the chosen model, exactly `gmwm fit FILES --model BEST`
+    xs = [jnp.asarray(read_column(f, "gyro")) for f in files]
+    ref = fit_replicates(xs, "WN+RW", 100.0).to_dict([str(f) for f in files])
+    assert out["joint_p_value"] == pytest.approx(ref["joint_p_value"], rel=1e-9)
+    assert [r["p_value"] for r in out["replicates"]] == pytest.approx([r["p_value"] for r in ref["replicates"]])
+    assert out["agreement"]["model"] == "WN+RW"
+    # a WN-only model misses the RW by far more than its one parameter less buys
+    wn, rw = (next(r for r in out["ranking"] if r["model"] == m) for m in ("WN", "WN+RW"))
+    assert wn["objective"] > rw["objective"] + 10 * (wn["penalty"] + rw["penalty"])
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "joint fit of 3 recordings" in text and "chosen model: WN+RW" in text
+    assert "agreement test: joint p-value" in text and str(files[1]) in text
+
+
+def test_select_on_one_run_equals_single_select():
+    """With one run, the stacked ranking is the single selection's (same union fit, same criterion)."""
+    from estimator.replicates_select import select_replicates
+    from estimator.selection import select
+
+    x = MODEL.simulate(jax.random.key(7), 4096)
+    one = select_replicates([x], 100.0, ["WN", "WN+RW"], criterion="hq").selection
+    ref = select(x, 100.0, ["WN", "WN+RW"], criterion="hq")
+    assert one.order == ref.order
+    assert one.wic == pytest.approx(ref.wic, rel=1e-9) and one.objective == pytest.approx(ref.objective, rel=1e-9)
+
+
+def test_select_replicate_errors_name_the_file(tmp_path, capsys):
+    a = _file(tmp_path / "a.csv", 1024, 0)
+    other = _file(tmp_path / "b.csv", 1024, 1, name="accel")
+    short = _file(tmp_path / "short.csv", 64, 2)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("gyro\n1.0\nx\n")
+    t50 = _file(tmp_path / "t50.csv", 1024, 3, t=50.0)
+    t100 = _file(tmp_path / "t100.csv", 1024, 4, t=100.0)
+    out_file = tmp_path / "never.json"
+    cases = [
+        ([a, other], "b.csv: its columns ['accel'] differ from those of"),
+        ([a, short, "--levels", "8"], "short.csv: levels = 8 is not available for N = 64"),
+        ([a, bad], "bad.csv: row 3, column 'gyro': 'x' is not a number"),
+        ([a, tmp_path / "missing.csv"], "no such file: " + str(tmp_path / "missing.csv")),
+        ([t100, t50], "t50.csv: its time column 't' gives a sampling frequency of 50 Hz, not --freq 100 Hz"),
+        ([a, a, "--criterion", "bootstrap"], "--criterion bootstrap is not available with several files"),
+        ([a, a, "--scales", "2:8"], "--chain and --scales are not available with several files"),
+    ]
+    for extra, msg in cases:
+        code = main(["select", *map(str, extra), "--freq", "100", "--candidates", CANDS, "--out", str(out_file)])
+        err = capsys.readouterr().err
+        assert code == 2 and msg in err and "Traceback" not in err, (extra, err)
+        assert err.startswith("gmwm: error: ") and err.count("\n") == 1
+    assert not out_file.exists()
