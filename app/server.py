@@ -19,7 +19,7 @@ from pathlib import Path
 
 from shiny import App, reactive, render, ui
 
-from app import data, help, results
+from app import data, help, replicates, results
 
 STATIC = Path(__file__).parent / "static"
 TEST_FIT_DELAY_S = float(os.environ.get("GMWM_APP_TEST_FIT_DELAY_S") or 0)
@@ -81,12 +81,19 @@ def build_ui():
         ui.panel_conditional(
             "input.source === 'folder'",
             ui.input_text(
-                "folder_path", "Dataset folder (truth.json + imu.csv/npz)", placeholder="datasets/industrial-mems"
+                "folder_path",
+                "Dataset folder (truth.json + imu.csv/npz); several separated by ';' are fitted jointly",
+                placeholder="datasets/industrial-mems",
             ),
         ),
         ui.panel_conditional(
             "input.source === 'upload'",
-            ui.input_file("upload", "CSV or text file", accept=[".csv", ".txt", ".dat", ".tsv"]),
+            ui.input_file(
+                "upload",
+                "CSV or text file (several: replicates fitted jointly)",
+                accept=[".csv", ".txt", ".dat", ".tsv"],
+                multiple=True,
+            ),
             ui.input_select(
                 "sep", "Separator", {"comma": "comma", "semicolon": "semicolon", "tab": "tab", "whitespace": "whitespace"}
             ),
@@ -193,8 +200,9 @@ def server(input, output, session):
         gen_task.invoke(input.lib_name(), float(length), int(seed))
 
     @reactive.calc
-    def source():
-        """(Source or None, message or None): the dataset as chosen in the sidebar."""
+    def sources():
+        """(list of Sources or None, message or None): the dataset(s) as chosen in the sidebar; several
+        folders or uploads are replicates, fitted jointly (app/replicates.py)."""
         kind = input.source()
         try:
             if kind == "library":
@@ -204,17 +212,23 @@ def server(input, output, session):
                         "info",
                         f"Simulating the library dataset {input.lib_name()} ({input.lib_length()} s)... (cached once done)",
                     )
-                return gen_task.result(), None
+                return [gen_task.result()], None
             if kind == "folder":
                 if not input.folder_path().strip():
                     return None, ("info", "Give the path of a dataset folder.")
-                return data.open_folder(input.folder_path().strip()), None
+                return replicates.open_folders(input.folder_path()), None
             f = input.upload()
             if not f:
                 return None, ("info", "Upload a CSV or text file.")
-            return data.open_upload(f[0]["datapath"], f[0]["name"], input.sep(), input.header()), None
+            return replicates.open_uploads(f, input.sep(), input.header()), None
         except Exception as err:  # noqa: BLE001 - every failure becomes a message on the page
             return None, ("danger", _error_text(err))
+
+    @reactive.calc
+    def source():
+        """(Source or None, message or None): the (first) dataset, previewed and read for its WV."""
+        srcs, msg = sources()
+        return (None, msg) if srcs is None else (srcs[0], None)
 
     @reactive.effect
     def _on_source():
@@ -354,6 +368,11 @@ def server(input, output, session):
         def stage(s):
             progress["stage"] = s
 
+        if isinstance(vals, tuple):  # replicates: (the Sources,), one model fitted jointly
+            result, obj = replicates.run_joint_fit(
+                vals[0], column, model, freq, robust=robust, weighting=weighting, ci=ci, B=B, progress=stage
+            )
+            return obj, _plot_png(lambda p: replicates.plot_joint(result, obj, p)), unit, sensor
         result, obj = results.run_fit(
             vals,
             model,
@@ -399,6 +418,11 @@ def server(input, output, session):
             if ci == "bootstrap" and B < 2:
                 raise ValueError("the bootstrap needs at least 2 replications")
             chain, scales = results.resolve_chain(input.chain(), input.column(), float(freq), input.scales(), ci)
+            srcs, _ = sources()
+            if len(srcs) > 1:
+                if chain is not None or scales:
+                    raise ValueError("a signal chain or a scale range is not available with several recordings")
+                vals = (srcs,)
         except Exception as err:  # noqa: BLE001
             fit_error.set(_error_text(err))
             return
@@ -469,13 +493,23 @@ def server(input, output, session):
             return _msg("Choose a dataset, a channel and model components, then click “Fit Model”.", "info")
         d, unit = lf["obj"], lf["unit"]
         eh, er, kh, kr = results.tables(d, unit)
+        joint = None
+        if "replicates" in d:  # several recordings: the per-run agreement table and the test's verdict
+            rh, rr, verdict = replicates.replicate_table(d)
+            joint = ui.div(
+                ui.h6("Replicates: each run against the joint model"),
+                ui.div(_html_table("replicates-table", rh, rr), style="overflow-x: auto"),
+                ui.p(verdict, id="agreement"),
+            )
+        files = f"{len(d['file'])} recordings" if isinstance(d["file"], list) else d["file"]
         return ui.div(
             ui.p(
-                ui.tags.b(f"GMWM fit of {d['model']}"),
-                f" to {d['column']} of {d['file']} at {d['freq']:g} Hz, "
+                ui.tags.b(f"{'Joint ' if joint else ''}GMWM fit of {d['model']}"),
+                f" to {d['column']} of {files} at {d['freq']:g} Hz, "
                 f"N = {d['n']}, {'robust' if d['robust'] else 'classic'} WV",
                 id="fit-title",
             ),
+            joint,
             ui.layout_columns(
                 ui.card(
                     ui.card_header("Estimated parameters"),
