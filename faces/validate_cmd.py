@@ -12,7 +12,7 @@ def add_parser(sub) -> None:
         "study",
         nargs="?",
         default=None,
-        help="a .toml/.yaml study file or a shipped study (quick, gyro-mems, gyro-mems-3h, accel-mems)",
+        help="a .toml/.yaml study file or a shipped study (quick, gyro-mems, gyro-mems-3h, accel-mems, replicates)",
     )
     p.add_argument("--quick", action="store_true", help="run the small shipped study (under a minute)")
     p.add_argument("--out", default="results/studies", metavar="DIR", help="results folder (default results/studies)")
@@ -51,6 +51,14 @@ def run(args: argparse.Namespace) -> int:
 
     if args.quick == (args.study is not None):
         raise ValueError("give a study (file or shipped name) or --quick, not both or neither")
+    if args.study is not None:  # kind = "replicates": the joint fit's recovery and agreement study
+        from validation.replicates_config import load_replicates_study, run_replicates_study
+
+        rep = load_replicates_study(args.study)
+        if rep is not None:
+            enable_compile_cache()
+            print(f"{rep.name}: results in {run_replicates_study(rep, Path(args.out))}")
+            return 0
     study = load_study("quick" if args.quick else args.study)
     batch_elements = BATCH_ELEMENTS if args.batch_samples is None else args.batch_samples
     if batch_elements < 1:
