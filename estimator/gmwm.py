@@ -261,28 +261,29 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
     return _Core(u, obj, conv, steps)
 
 
-class GMWMFit(eqx.Module):
-    """A fitted GMWM model.
+class FitBase(eqx.Module):
+    """What every GMWM fit holds, one recording's (:class:`GMWMFit`) or several recordings' jointly
+    (:class:`estimator.replicates.JointFit`).
 
     Attributes:
         model: the fitted :class:`NoiseModel` (discrete parameters, GM terms by increasing
             correlation time; DR reports ``|mu|``, the WV identifying only mu^2).
-        wv: the empirical wavelet variance that was fitted.
         freq: the sampling frequency (Hz) of the KF table.
         objective: ``(nu_hat - nu)^T Omega (nu_hat - nu)`` at the optimum.
-        dof: ``J - p``.
-        p_value: goodness of fit, ``P[Q > objective]`` under the model (see :mod:`estimator.gof`).
+        p_value: goodness of fit, ``P[Q > objective]`` under the model (see :mod:`estimator.gof`);
+            ``effective_dof`` the Satterthwaite dof of its law.
         converged: Levenberg-Marquardt met its tolerance on the best start.
         num_steps: its number of steps.
         at_boundary: per component, whether it was driven to its boundary (a share of the fitted
             WV below ``estimator.core.BOUNDARY_SHARE`` at every scale, or a GM correlation time at its clamp).
-        theoretical_wv, component_wv: the fitted WV and each component's, at ``wv.scales``.
+        theoretical_wv, component_wv: the fitted WV and each component's, at the fitted scales.
         submodel_objective: the objective of every sub-model (masks in ``submodel_masks``).
+        u, submodel_u: the unconstrained parameters of the full model and of every sub-model.
         cov: V, the covariance of nu_hat that the weighting inverts.
+        dof: the number of scales less the number of parameters.
     """
 
     model: NoiseModel
-    wv: WaveletVariance
     freq: Float[Array, ""]
     objective: Float[Array, ""]
     p_value: Float[Array, ""]
@@ -311,18 +312,17 @@ class GMWMFit(eqx.Module):
         """The Kalman-filter table: one mapping per component (``sqrt_q``, ``tau``, ``omega``, ``Q``)."""
         return self.model.to_continuous(self.freq)
 
-    def to_dict(self, kf: list[dict] | None = None) -> dict:
-        """The JSON object of ``gmwm fit --json`` (a single, unbatched fit). ``kf``: the KF table
-        (:meth:`kf`) when it was already computed, e.g. inside the compiled program that made the
-        fit (``faces.programs.fit_report``), so that a one-shot process runs no eager JAX operation."""
+    def fit_dict(self, n: int, levels: int, robust: bool, kf: list[dict] | None = None) -> dict:
+        """The keys of ``gmwm fit --json`` common to every fit, in their order; ``n`` samples, ``levels``
+        scales and ``robust`` are the fitted wavelet variance's (for replicates: their totals)."""
         comps = components_json(self.model, self.kf() if kf is None else kf, self.at_boundary)
         p_value = float(self.p_value)
         return {
             "model": "+".join(self.kinds),
             "freq": float(self.freq),
-            "n": self.wv.n,
-            "levels": self.wv.levels,
-            "robust": self.wv.robust,
+            "n": n,
+            "levels": levels,
+            "robust": robust,
             "weighting": self.weighting,
             "objective": float(self.objective),
             "dof": self.dof,
@@ -331,6 +331,19 @@ class GMWMFit(eqx.Module):
             "num_steps": int(self.num_steps),
             "components": comps,
         }
+
+
+class GMWMFit(FitBase):
+    """A fitted GMWM model of one recording (the attributes of :class:`FitBase`, and ``wv``, the
+    empirical wavelet variance that was fitted; the fitted WVs are at ``wv.scales``, ``dof = J - p``)."""
+
+    wv: WaveletVariance
+
+    def to_dict(self, kf: list[dict] | None = None) -> dict:
+        """The JSON object of ``gmwm fit --json`` (a single, unbatched fit). ``kf``: the KF table
+        (:meth:`kf`) when it was already computed, e.g. inside the compiled program that made the
+        fit (``faces.programs.fit_report``), so that a one-shot process runs no eager JAX operation."""
+        return self.fit_dict(self.wv.n, self.wv.levels, self.wv.robust, kf)
 
 
 def finish_fit(core: _Core, whiten, cov, wv: WaveletVariance, layout: Layout, freq, weighting: str) -> GMWMFit:

@@ -52,13 +52,12 @@ from functools import partial
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-from jaxtyping import Array, ArrayLike, Bool, Float, Int, PRNGKeyArray
+from jaxtyping import Array, ArrayLike, Bool, Float, PRNGKeyArray
 
 from sim.imu_models import NoiseModel, check_freq
 
-from .core import components_json
 from .covariance import model_wv_covariance
-from .gmwm import BOUNDARY_SHARE, WEIGHTINGS, solve_submodels, whitening
+from .gmwm import BOUNDARY_SHARE, WEIGHTINGS, FitBase, solve_submodels, whitening
 from .gof import gof_p_value
 from .inference import (
     BOOTSTRAP_METHODS,
@@ -70,7 +69,7 @@ from .inference import (
     simulate_wv,
 )
 from .layout import LOG_BETA_DT_RANGE, Layout, layout_of
-from .starts import grid_starts, subsets
+from .starts import grid_starts
 from .wavelet_variance import WaveletVariance, check_levels, wavelet_variance, wv_from_nu
 
 COV_FLOOR = 1e-7
@@ -200,39 +199,26 @@ def _boundary(layout: Layout, u, comp_wv):
     return edge
 
 
-class JointFit(eqx.Module):
-    """One model fitted to several recordings (:func:`fit_replicates`).
+class JointFit(FitBase):
+    """One model fitted to several recordings (:func:`fit_replicates`): the attributes of
+    :class:`estimator.gmwm.FitBase` on the stacked scales (``run_slices``; ``objective`` the joint
+    ``Q = sum_r Q_r``, ``dof = sum_r J_r - p``; ``cov`` the block-diagonal V of the weighting, at the
+    pilot), and:
 
     Attributes:
-        model: the fitted :class:`NoiseModel` (GM terms by increasing correlation time).
         wvs: each run's empirical :class:`WaveletVariance` (its own N and scales).
-        freq: the sampling frequency (Hz) of the KF table.
-        objective: the joint objective ``Q = sum_r Q_r``; ``p_value`` its calibrated goodness of
-            fit (Satterthwaite, ``effective_dof`` h); ``dof = sum_r J_r - p``.
-        converged, num_steps, at_boundary: as for a single fit.
-        theoretical_wv, component_wv, residual_z: the fitted WV, each component's, and the
-            standardised residuals ``z``, all on the stacked scales (``run_slices``).
+        residual_z: the standardised residuals ``z`` on the stacked scales.
         run_objective, run_p_value, run_effective_dof: ``Q_r``, its p-value and ``h_r`` (on the
             agreement scales, ``eta_j >= ETA_MIN``).
         agreement_p_value: the agreement test's p-value, ``min(1, R min_r p_r)`` (Bonferroni over the
             runs; the joint p-value of ``gmwm fit FILES``).
         agreement_objective, agreement_effective_dof, agreement_sum_p_value: ``Q_S = sum_r Q_r``, its
             h and its Satterthwaite p-value.
-        cov, whiten: the block-diagonal V (the weighting's, at the pilot) and W; the agreement test uses
-            :func:`agreement_covariance` (V at the joint fit) instead.
+        whiten: the block-diagonal W; the agreement test uses :func:`agreement_covariance` (V at the
+            joint fit) instead of ``cov``.
     """
 
-    model: NoiseModel
     wvs: tuple[WaveletVariance, ...]
-    freq: Float[Array, ""]
-    objective: Float[Array, ""]
-    p_value: Float[Array, ""]
-    effective_dof: Float[Array, ""]
-    converged: Bool[Array, ""]
-    num_steps: Int[Array, ""]
-    at_boundary: Bool[Array, " K"]
-    theoretical_wv: Float[Array, " L"]
-    component_wv: Float[Array, "K L"]
     residual_z: Float[Array, " L"]
     run_objective: Float[Array, " R"]
     run_p_value: Float[Array, " R"]
@@ -241,21 +227,7 @@ class JointFit(eqx.Module):
     agreement_p_value: Float[Array, ""]
     agreement_effective_dof: Float[Array, ""]
     agreement_sum_p_value: Float[Array, ""]
-    submodel_objective: Float[Array, " M"]
-    u: Float[Array, " p"]
-    submodel_u: Float[Array, "M p"]
-    cov: Float[Array, "L L"]
     whiten: Float[Array, "L L"]
-    dof: int = eqx.field(static=True)
-    weighting: str = eqx.field(static=True)
-
-    @property
-    def kinds(self) -> tuple[str, ...]:
-        return self.model.kinds
-
-    @property
-    def submodel_masks(self) -> list[tuple[bool, ...]]:
-        return subsets(len(self.kinds))
 
     @property
     def n_runs(self) -> int:
@@ -269,10 +241,6 @@ class JointFit(eqx.Module):
             out.append(slice(start, start + wv.levels))
             start += wv.levels
         return out
-
-    def kf(self) -> list[dict[str, Array]]:
-        """The Kalman-filter table of the joint model."""
-        return self.model.to_continuous(self.freq)
 
     def worst_scales(self, run: int, k: int = N_WORST) -> list[dict[str, float]]:
         """The ``k`` scales of run ``run`` with the largest ``|z|``: ``{"tau": seconds, "z": z,
@@ -290,9 +258,8 @@ class JointFit(eqx.Module):
     def to_dict(self, names: list[str] | None = None) -> dict:
         """The JSON object of ``gmwm fit FILE1 FILE2 ... --json``: the single fit's keys (``n`` is the
         total sample count, ``levels`` the stacked scale count) plus ``"replicates"``."""
-        comps = components_json(self.model, self.kf(), self.at_boundary)
         names = names or [f"run {i + 1}" for i in range(self.n_runs)]
-        pv, ap = float(self.p_value), float(self.agreement_p_value)
+        ap = float(self.agreement_p_value)
         reps = []
         for i, (name, wv) in enumerate(zip(names, self.wvs, strict=True)):
             p = float(self.run_p_value[i])
@@ -307,19 +274,8 @@ class JointFit(eqx.Module):
                     "worst_scales": self.worst_scales(i),
                 }
             )
-        return {
-            "model": "+".join(self.kinds),
-            "freq": float(self.freq),
-            "n": sum(wv.n for wv in self.wvs),
-            "levels": sum(wv.levels for wv in self.wvs),
-            "robust": self.wvs[0].robust,
-            "weighting": self.weighting,
-            "objective": float(self.objective),
-            "dof": self.dof,
-            "p_value": pv if pv == pv else None,
-            "converged": bool(self.converged),
-            "num_steps": int(self.num_steps),
-            "components": comps,
+        total = self.fit_dict(sum(wv.n for wv in self.wvs), sum(wv.levels for wv in self.wvs), self.wvs[0].robust)
+        return total | {
             "joint_p_value": ap if ap == ap else None,
             "agreement": {
                 "method": "bonferroni over runs",
