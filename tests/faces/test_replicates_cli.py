@@ -58,7 +58,8 @@ def test_replicates_json_text_and_plot(tmp_path, capsys):
     assert str(files[1]) in text and "95% CI (asymptotic)" in text
 
 
-def test_replicate_errors_name_the_file(tmp_path, capsys):
+def error_cases(tmp_path):
+    """Bad replicate sets and the message naming the file (shared with ``gmwm select FILES``'s test)."""
     a = _file(tmp_path / "a.csv", 1024, 0)
     other = _file(tmp_path / "b.csv", 1024, 1, name="accel")
     short = _file(tmp_path / "short.csv", 64, 2)
@@ -66,7 +67,6 @@ def test_replicate_errors_name_the_file(tmp_path, capsys):
     bad.write_text("gyro\n1.0\nx\n")
     t50 = _file(tmp_path / "t50.csv", 1024, 3, t=50.0)
     t100 = _file(tmp_path / "t100.csv", 1024, 4, t=100.0)
-    out_file = tmp_path / "never.json"
     cases = [
         ([a, other], "b.csv: its columns ['accel'] differ from those of"),
         ([a, short, "--levels", "8"], "short.csv: levels = 8 is not available for N = 64"),
@@ -74,6 +74,12 @@ def test_replicate_errors_name_the_file(tmp_path, capsys):
         ([a, tmp_path / "missing.csv"], "no such file: " + str(tmp_path / "missing.csv")),
         ([t100, t50], "t50.csv: its time column 't' gives a sampling frequency of 50 Hz, not --freq 100 Hz"),
     ]
+    return a, cases
+
+
+def test_replicate_errors_name_the_file(tmp_path, capsys):
+    _, cases = error_cases(tmp_path)
+    out_file = tmp_path / "never.json"
     for extra, msg in cases:
         code = main(["fit", *map(str, extra), "--freq", "100", "--model", "WN+RW", "--out", str(out_file)])
         err = capsys.readouterr().err

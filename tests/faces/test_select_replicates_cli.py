@@ -9,19 +9,9 @@ import pytest
 
 from faces.cli import main
 from faces.io import read_column
-from sim.imu_models import NoiseModel
+from tests.faces.test_replicates_cli import MODEL, _file, error_cases
 
-MODEL = NoiseModel.from_continuous("WN+RW", [{"sqrt_q": 1e-2}, {"sqrt_q": 1e-2}], 100.0)
 CANDS = "WN,WN+RW"
-
-
-def _file(path, n, seed, name="gyro", t=None):
-    x = MODEL.simulate(jax.random.key(seed), n)
-    if t is None:
-        path.write_text(f"{name}\n" + "\n".join(f"{float(v):.10e}" for v in x) + "\n")
-    else:
-        path.write_text(f"t,{name}\n" + "\n".join(f"{i / t:.10g},{float(v):.10e}" for i, v in enumerate(x)) + "\n")
-    return path
 
 
 def test_select_replicates_json_and_text(tmp_path, capsys):
@@ -66,23 +56,12 @@ def test_select_on_one_run_equals_single_select():
 
 
 def test_select_replicate_errors_name_the_file(tmp_path, capsys):
-    a = _file(tmp_path / "a.csv", 1024, 0)
-    other = _file(tmp_path / "b.csv", 1024, 1, name="accel")
-    short = _file(tmp_path / "short.csv", 64, 2)
-    bad = tmp_path / "bad.csv"
-    bad.write_text("gyro\n1.0\nx\n")
-    t50 = _file(tmp_path / "t50.csv", 1024, 3, t=50.0)
-    t100 = _file(tmp_path / "t100.csv", 1024, 4, t=100.0)
-    out_file = tmp_path / "never.json"
-    cases = [
-        ([a, other], "b.csv: its columns ['accel'] differ from those of"),
-        ([a, short, "--levels", "8"], "short.csv: levels = 8 is not available for N = 64"),
-        ([a, bad], "bad.csv: row 3, column 'gyro': 'x' is not a number"),
-        ([a, tmp_path / "missing.csv"], "no such file: " + str(tmp_path / "missing.csv")),
-        ([t100, t50], "t50.csv: its time column 't' gives a sampling frequency of 50 Hz, not --freq 100 Hz"),
+    a, cases = error_cases(tmp_path)  # the checks of gmwm fit FILE1 FILE2 ...
+    cases += [
         ([a, a, "--criterion", "bootstrap"], "--criterion bootstrap is not available with several files"),
         ([a, a, "--scales", "2:8"], "--chain and --scales are not available with several files"),
     ]
+    out_file = tmp_path / "never.json"
     for extra, msg in cases:
         code = main(["select", *map(str, extra), "--freq", "100", "--candidates", CANDS, "--out", str(out_file)])
         err = capsys.readouterr().err
