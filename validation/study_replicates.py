@@ -100,7 +100,8 @@ def main(argv=None) -> int:
             rej_sum = float(jnp.mean(p_sum < args.alpha))
             run0 = float(jnp.mean(p_r[:, 0] < args.alpha))
             flag = float(jnp.mean(jnp.argmin(p_r, axis=1) == 0))
-            ks = ks_distance(p) if f == 1.0 else float("nan")
+            # run 0's p_r, uniform under the null; the Bonferroni joint p is not (it has mass at 1)
+            ks = ks_distance(p_r[:, 0]) if f == 1.0 else float("nan")
             rows.append((which, f, b, rej, run0, flag, ks, rej_gof, rej_sum))
             print(
                 f"{which} x{f:g}: reject {rej:.3f} (B = {b}, MC SE {math.sqrt(max(rej * (1 - rej), 1e-12) / b):.3f}),"
@@ -120,7 +121,7 @@ def main(argv=None) -> int:
         "",
         "| run 0 differs in | factor | B | rejection rate (Bonferroni joint p < alpha) | run 0's p < alpha "
         "| run 0 has the smallest p "
-        "| KS of p vs U(0,1) | GOF p (all scales) < alpha | Satterthwaite p of sum Q_r < alpha |",
+        "| KS of run 0's p_r vs U(0,1) | GOF p (all scales) < alpha | Satterthwaite p of sum Q_r < alpha |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for which, f, b, rej, run0, flag, ks, rej_gof, rej_sum in rows:
