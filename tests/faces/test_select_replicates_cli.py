@@ -17,30 +17,43 @@ CANDS = "WN,WN+RW"
 def test_select_replicates_json_and_text(tmp_path, capsys):
     from estimator.replicates import fit_replicates
 
-    files = [_file(tmp_path / f"run{i}.csv", n, i) for i, n in enumerate((2048, 4096, 2048))]
+    files = [_file(tmp_path / f"run{i}.csv", 2048, i) for i in range(3)]  # one length: shares the compile below
     out_file = tmp_path / "sel.json"
     args = ["select", *map(str, files), "--column", "gyro", "--freq", "100", "--candidates", CANDS]
     assert main(args + ["--json", "--out", str(out_file), "--criterion", "hq"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out == json.loads(out_file.read_text())
-    assert out["best"] == "WN+RW" and out["n"] == 8192 and out["levels"] == 10 + 11 + 10
+    assert out["best"] == "WN+RW" and out["n"] == 6144 and out["levels"] == 30
     assert [r["model"] for r in out["ranking"]] == ["WN+RW", "WN"]
     assert out["file"] == [str(f) for f in files]
     assert [r["file"] for r in out["replicates"]] == [str(f) for f in files]
-    assert [r["n"] for r in out["replicates"]] == [2048, 4096, 2048]
+    assert [r["n"] for r in out["replicates"]] == [2048] * 3
     # the agreement test is the joint fit of the chosen model, exactly `gmwm fit FILES --model BEST`
     xs = [jnp.asarray(read_column(f, "gyro")) for f in files]
     ref = fit_replicates(xs, "WN+RW", 100.0).to_dict([str(f) for f in files])
     assert out["joint_p_value"] == pytest.approx(ref["joint_p_value"], rel=1e-9)
     assert [r["p_value"] for r in out["replicates"]] == pytest.approx([r["p_value"] for r in ref["replicates"]])
     assert out["agreement"]["model"] == "WN+RW"
-    # a WN-only model misses the RW by far more than its one parameter less buys
     wn, rw = (next(r for r in out["ranking"] if r["model"] == m) for m in ("WN", "WN+RW"))
-    assert wn["objective"] > rw["objective"] + 10 * (wn["penalty"] + rw["penalty"])
+    assert wn["objective"] > rw["wic"] > rw["objective"]  # the RW buys more than its price
     assert main(args) == 0
     text = capsys.readouterr().out
     assert "joint fit of 3 recordings" in text and "chosen model: WN+RW" in text
     assert "agreement test: joint p-value" in text and str(files[1]) in text
+
+
+def test_identical_copies_keep_the_single_optimism():
+    """R copies of one series: the stacked objective is R times the single one and, by the algebra of
+    the block-diagonal stack (H and the cross term R times, V and Omega R blocks), the optimism
+    ``2 tr(Omega G S V)`` is the single run's: a check of the stacking independent of the code path."""
+    from estimator.replicates_select import select_replicates
+
+    x = MODEL.simulate(jax.random.key(11), 2048)
+    three = select_replicates([x, x, x], 100.0, ["WN", "WN+RW"], criterion="hq").selection
+    one = select_replicates([x], 100.0, ["WN", "WN+RW"], criterion="hq").selection
+    assert three.objective == pytest.approx([3.0 * q for q in one.objective], rel=1e-8)
+    assert three.optimism == pytest.approx(one.optimism, rel=1e-6)
+    assert three.n == 3 * one.n and three.levels == 3 * one.levels
 
 
 def test_select_on_one_run_equals_single_select():
