@@ -35,7 +35,7 @@ def test_select_replicates_json_and_text(tmp_path, capsys):
     assert [r["p_value"] for r in out["replicates"]] == pytest.approx([r["p_value"] for r in ref["replicates"]])
     assert out["agreement"]["model"] == "WN+RW"
     wn, rw = (next(r for r in out["ranking"] if r["model"] == m) for m in ("WN", "WN+RW"))
-    assert wn["objective"] > rw["wic"] > rw["objective"]  # the RW buys more than its price
+    assert rw["wic"] < wn["wic"] and wn["objective"] > rw["objective"] and rw["penalty"] > wn["penalty"] > 0
     assert main(args) == 0
     text = capsys.readouterr().out
     assert "joint fit of 3 recordings" in text and "chosen model: WN+RW" in text
