@@ -81,13 +81,15 @@ def run(args: argparse.Namespace) -> int:
         from estimator.selection import parse_candidates
 
         cands = ["+".join(k) for k in parse_candidates(args.candidates)]  # bad terms fail before the file is read
+    n_files = len(args.file) if isinstance(args.file, list) else 1
     boot = "--criterion bootstrap" if args.criterion == "bootstrap" else None
-    chain = checked_chain(args, boot, "asymptotic", len(args.file))  # checked before the file is read
-    if len(args.file) > 1:  # replicates: every candidate fitted jointly to several recordings
+    chain = checked_chain(args, boot, "asymptotic", n_files)  # checked before the file is read
+    if n_files > 1:  # replicates: every candidate fitted jointly to several recordings
         from faces.replicates_cmd import run_select_replicates
 
         return run_select_replicates(args, cands)
-    args.file = args.file[0]
+    if isinstance(args.file, list):
+        args.file = args.file[0]
     from faces.progress import Stages
 
     bar = Stages("gmwm select", 4 + (args.criterion == "bootstrap"))
