@@ -27,7 +27,9 @@ with ``c`` the price of one effective parameter:
 Whatever the price, two rules of :mod:`estimator.selection` hold: a candidate dominated by another
 (more parameters and a strictly larger objective) never ranks above it (:func:`dominance`), and a
 candidate with a GM faster than two sampling intervals (white noise in disguise) ranks after every
-candidate without one. Ties go to fewer parameters, then to the model string.
+candidate without one. Its mirror, a GM slower than the recording can resolve (a random walk in
+disguise, :func:`rw_in_disguise`), ranks after every candidate without either. Ties go to fewer
+parameters, then to the model string.
 """
 
 from __future__ import annotations
@@ -75,19 +77,52 @@ def criterion_values(criterion: str, p, objective, optimism, n: int) -> list[flo
     return dominance(p, objective, raw)
 
 
-def ranking(values, p, names, disguised) -> list[int]:
+def ranking(values, p, names, disguised, rw_disguised=None) -> list[int]:
     """Candidate indices from best to worst: by criterion, then fewer parameters, then name; a
-    candidate with white noise in disguise after every candidate without."""
+    candidate with white noise in disguise after every candidate without, and (``rw_disguised``,
+    :func:`rw_in_disguise`) a candidate with a random walk in disguise after every candidate with
+    neither."""
+    rw = rw_disguised if rw_disguised is not None else [False] * len(values)
     order = sorted(range(len(values)), key=lambda i: (_finite(values[i]), p[i], names[i]))
-    return sorted(order, key=lambda i: bool(disguised[i]))
+    return sorted(order, key=lambda i: (bool(disguised[i]), bool(rw[i])))
 
 
-def choose(criterion: str, p, objective, optimism, disguised, *, n: int, names=None, levels=None) -> int:
+def choose(criterion: str, p, objective, optimism, disguised, *, n: int, names=None, levels=None, rw_disguised=None) -> int:
     """The index of the candidate the criterion picks (the first of :func:`ranking`)."""
     del levels  # the price depends on the number of samples only
     names = names if names is not None else [f"{i:04d}" for i in range(len(p))]
     values = criterion_values(criterion, p, objective, optimism, n)
-    return ranking(values, p, names, disguised)[0]
+    return ranking(values, p, names, disguised, rw_disguised)[0]
+
+
+UNIT_ROOT_BIAS = 14.1
+"""The 5% critical value of the Dickey-Fuller normalised-bias statistic ``N (1 - phi_hat)`` with an
+estimated mean, N -> infinity (Fuller 1976, Table 10.A.1; 8.1 without a mean, 20.7 at 1%): if the
+truth is a random walk (phi = 1), the AR(1) estimate from N noise-free samples has
+``N (1 - phi_hat) < 14.1`` with probability 95%."""
+
+
+def rw_in_disguise(tau, n: int, freq: float) -> bool:
+    """A GM of correlation time ``tau`` [s] fitted to N samples at ``freq`` [Hz] is a random walk in
+    disguise when ``N (1 - phi) < UNIT_ROOT_BIAS``, ``phi = exp(-1 / (freq tau))``: its phi lies
+    within the sampling spread of a unit root's estimate (the Dickey-Fuller test at 5% cannot reject
+    phi = 1 even without measurement noise, and the WV, blind to the mean, carries no more information
+    on phi than the series itself). Since ``1 - phi ~ dt / tau``, this is ``tau > T / 14.1`` for a
+    recording of ``T = N dt`` (186 s at N = 2^18 and 100 Hz).
+
+    Over such a recording the GM ``x_k = phi x_{k-1} + eta_k``, ``Var eta = sigma2`` (the innovation
+    variance of :mod:`sim.imu_models.gauss_markov`), is the RW of ``gamma2 = sigma2`` (the same KF
+    ``sqrt_q``) bent at its largest scales: the Haar WV of the GM at scale t is
+    ``gamma2 t / 12 (1 - 3 t / (8 tau) + ...)`` for dt << t << tau, the RW's to within ``3 t / (8 tau)``; at
+    ``tau = T / 14.1`` the largest scale of a dyadic WV, ``T / 4``, still holds about a third of the RW's
+    WV, where that scale's estimate has two to four degrees of freedom. A candidate holding one is
+    ranked after every candidate without (the RW, one parameter fewer, is the model the data can
+    support), as a GM faster than two samples is after the candidates with WN (where it stands for one).
+    the candidates with WN. ``tau = inf`` (phi = 1) is True; None or NaN (no GM) False."""
+    if tau is None or math.isnan(float(tau)) or float(tau) <= 0.0:
+        return False
+    one_minus_phi = -math.expm1(-1.0 / (float(freq) * float(tau)))
+    return n * one_minus_phi < UNIT_ROOT_BIAS
 
 
 def _finite(v: float) -> float:

@@ -58,7 +58,7 @@ from jaxtyping import Array, ArrayLike, PRNGKeyArray
 from sim.imu_models import PROCESSES, Link, NoiseModel, check_freq, parse_model
 
 from .core import at_boundary, masked_wv, scales
-from .criteria import BOOTSTRAP_OPTIMISM, DEFAULT_CRITERION, criterion_values
+from .criteria import BOOTSTRAP_OPTIMISM, DEFAULT_CRITERION, criterion_values, rw_in_disguise
 from .criteria import CRITERIA as CRITERIA
 from .gmwm import WEIGHTINGS, fit_core
 from .gof import gof_p_value
@@ -205,6 +205,10 @@ class Selection:
     """Per candidate: it has a GM (not at its boundary) with a correlation time below two sampling
     intervals, white noise in disguise (or an output filter's smoothing of it): such a candidate
     is ranked after every candidate without one, whatever its WIC (see :data:`MIN_GM_TAU_SAMPLES`)."""
+    rw_in_disguise: list[bool] = dataclasses.field(default_factory=list)
+    """Per candidate: it has a GM (not at its boundary) too slow for the recording to tell from a random
+    walk (:func:`estimator.criteria.rw_in_disguise`, ``tau > T / 14.1``): ranked after every candidate
+    with neither kind of disguise."""
 
     @property
     def best(self) -> str:
@@ -230,6 +234,8 @@ class Selection:
             )
             if self.white_in_disguise and self.white_in_disguise[i]:  # a key only when there is something to say
                 rank[-1]["white_in_disguise"] = True
+            if self.rw_in_disguise and self.rw_in_disguise[i]:
+                rank[-1]["rw_in_disguise"] = True
         return {
             "best": self.best,
             "criterion": self.criterion,
@@ -517,7 +523,12 @@ def _rank(cands, out, optimism, criterion, union, freq, wv, weighting, b) -> Sel
         any(c["kind"] == "GM" and not c["at_boundary"] and c["kf"]["tau"] < MIN_GM_TAU_SAMPLES / freq for c in comps)
         for comps in comps_all
     ]
-    order = sorted(order, key=lambda i: disguised[i])  # stable: the WIC order within each group
+    # A GM slower than the recording resolves is a random walk in disguise: after every candidate with neither
+    rw = [
+        any(c["kind"] == "GM" and not c["at_boundary"] and rw_in_disguise(c["kf"]["tau"], wv.n, freq) for c in comps)
+        for comps in comps_all
+    ]
+    order = sorted(order, key=lambda i: (disguised[i], rw[i]))  # stable: the WIC order within each group
     return Selection(
         candidates=names,
         n_params=p,
@@ -538,6 +549,7 @@ def _rank(cands, out, optimism, criterion, union, freq, wv, weighting, b) -> Sel
         robust=wv.robust,
         b=b,
         white_in_disguise=disguised,
+        rw_in_disguise=rw,
     )
 
 

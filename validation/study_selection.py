@@ -40,7 +40,7 @@ import jax
 import jax.numpy as jnp
 
 from estimator.core import at_boundary, masked_wv, scales
-from estimator.criteria import CRITERIA, DEFAULT_CRITERION, choose, dominance, ranking
+from estimator.criteria import CRITERIA, DEFAULT_CRITERION, UNIT_ROOT_BIAS, choose, dominance, ranking, rw_in_disguise
 from estimator.crlb import crlb
 from estimator.gmwm import fit_core
 from estimator.inference import model_covariance, simulate_wv
@@ -135,10 +135,12 @@ def selection_records(key, u_true, union, n, reps, eq, counts):
             trace = 2.0 * jnp.trace(omega @ jac @ sens @ cov)
             edge = at_boundary(layout, u, mask[:, None] * layout.component_wv(u, tau)) & (mask > 0)
             fast = gm_mask & (mask > 0) & ~edge & (u[gm_beta] > slow)
-            return trace + 2.0 * (p - rank), jnp.any(fast)
+            # the longest correlation time [s] of its GMs off their boundary (0 without one), for the RW rule
+            tau_gm = jnp.where(gm_mask & (mask > 0) & ~edge, jnp.exp(-u[gm_beta]) / FREQ, 0.0)
+            return trace + 2.0 * (p - rank), jnp.any(fast), jnp.max(tau_gm)
 
-        opt, disguised = jax.lax.map(per_candidate, (u_c, mask_c), batch_size=8)
-        return obj_c, opt, disguised
+        opt, disguised, tau_max = jax.lax.map(per_candidate, (u_c, mask_c), batch_size=8)
+        return obj_c, opt, disguised, tau_max
 
     return jax.vmap(one)(nu)
 
@@ -172,10 +174,16 @@ def run(reps: int, names, cache: str) -> None:
             i = len(entry["blocks"])
             t = time.perf_counter()
             key = jax.random.fold_in(jax.random.key(9100 + seed), i)
-            obj, opt, dis = jax.block_until_ready(selection_records(key, u, union, n, BLOCK, eq, counts))
+            obj, opt, dis, tmax = jax.block_until_ready(selection_records(key, u, union, n, BLOCK, eq, counts))
             dt = time.perf_counter() - t
             entry["blocks"].append(
-                {"objective": obj.tolist(), "optimism": opt.tolist(), "disguised": dis.tolist(), "seconds": dt}
+                {
+                    "objective": obj.tolist(),
+                    "optimism": opt.tolist(),
+                    "disguised": dis.tolist(),
+                    "gm_tau_max": tmax.tolist(),
+                    "seconds": dt,
+                }
             )
             entry["machine"] = machine()
             _save(cache, data)
@@ -191,34 +199,48 @@ def case_crlb(spec, kf, n) -> tuple[float, str]:
     return rel[j], names[j]
 
 
-def tallies(entry, cands, n, levels):
-    """Per criterion, per candidate: how many replications chose it."""
+def _records(entry, n, bias=UNIT_ROOT_BIAS):
+    """Per replication ``(objective, optimism, white_disguised, rw_disguised)``; the RW flag from the
+    longest GM correlation time of each candidate (:func:`estimator.criteria.rw_in_disguise`, with the
+    threshold ``N (1 - phi) < bias``; ``bias = 0`` switches the rule off)."""
+    for blk in entry["blocks"]:
+        taus = blk.get("gm_tau_max") or [[0.0] * len(o) for o in blk["objective"]]
+        for obj, opt, dis, tmax in zip(blk["objective"], blk["optimism"], blk["disguised"], taus, strict=True):
+            rw = [t > 0 and n * -math.expm1(-1.0 / (FREQ * t)) < bias for t in tmax]
+            if bias == UNIT_ROOT_BIAS:
+                assert rw == [t > 0 and rw_in_disguise(t, n, FREQ) for t in tmax]
+            yield obj, opt, dis, rw
+
+
+def tallies(entry, cands, n, levels, bias=UNIT_ROOT_BIAS):
+    """Per criterion, per candidate: how many replications chose it (the RW rule at ``bias``)."""
     p = [count_params(c) for c in cands]
     out = {c: [0] * len(cands) for c in CRITERIA_STUDIED}
-    for blk in entry["blocks"]:
-        for obj, opt, dis in zip(blk["objective"], blk["optimism"], blk["disguised"], strict=True):
-            for crit in CRITERIA_STUDIED:
-                out[crit][choose(crit, p, obj, opt, dis, n=n, levels=levels)] += 1
+    for obj, opt, dis, rw in _records(entry, n, bias):
+        for crit in CRITERIA_STUDIED:
+            out[crit][choose(crit, p, obj, opt, dis, n=n, levels=levels, rw_disguised=rw)] += 1
     return out
 
 
 CRITERIA_STUDIED = tuple(c for c in CRITERIA if c != "bootstrap")
 PRICES = (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 12.5)
 """Prices c of one effective parameter for the sensitivity table (2: the WIC; 5.0: hq and 12.5: bic at 2^18)."""
+BIASES = (0.0, 8.1, UNIT_ROOT_BIAS, 20.7, 40.0)
+"""Thresholds of the RW rule ``N (1 - phi) < bias`` for its sensitivity table (0: no rule; 8.1 / 14.1 / 20.7:
+the Dickey-Fuller 5% without a mean, 5% and 1% with a mean)."""
 
 
-def price_shares(entry, cands, truth) -> list[float]:
+def price_shares(entry, cands, truth, n) -> list[float]:
     """Per price c of :data:`PRICES`: the share of replications whose choice by ``Q + c o / 2``
-    (dominance and white-in-disguise rules applied) is the truth."""
+    (dominance, white- and RW-in-disguise rules applied) is the truth."""
     p = [count_params(c) for c in cands]
     names = [f"{i:04d}" for i in range(len(cands))]
     hits, reps = [0] * len(PRICES), 0
-    for blk in entry["blocks"]:
-        for obj, opt, dis in zip(blk["objective"], blk["optimism"], blk["disguised"], strict=True):
-            reps += 1
-            for k, c in enumerate(PRICES):
-                vals = dominance(p, obj, [q + 0.5 * c * o for q, o in zip(obj, opt, strict=True)])
-                hits[k] += ranking(vals, p, names, dis)[0] == truth
+    for obj, opt, dis, rw in _records(entry, n):
+        reps += 1
+        for k, c in enumerate(PRICES):
+            vals = dominance(p, obj, [q + 0.5 * c * o for q, o in zip(obj, opt, strict=True)])
+            hits[k] += ranking(vals, p, names, dis, rw)[0] == truth
     return [h / reps for h in hits]
 
 
@@ -227,35 +249,49 @@ def report(cache: str) -> list[str]:
     data = {}
     for path in cache.split(","):
         data.update(_load(path))
+    d = DEFAULT_CRITERION
     lines = [
         "# Model selection: which criterion finds the true model (Monte Carlo)",
         "",
         f"Machine: {next((e.get('machine') for e in data.values()), machine())}. f = {FREQ:g} Hz, diagonal "
         "weighting. Every replication fits the union of the candidates once (all its sub-models) and ranks the "
         "candidates by each criterion of `estimator.criteria` on the same fits (one Monte Carlo, every criterion). "
-        "The white-in-disguise rule (a GM with tau < 2 dt ranks last) and the dominance rule apply to every "
-        "criterion. The binomial SE of a share p is sqrt(p (1 - p) / R): for p = 80%, 8% at R = 25, 5.7% at R = 50 "
-        "and 4% at R = 100.",
+        "The dominance rule, the white-in-disguise rule (a GM with tau < 2 dt ranks last) and the RW-in-disguise "
+        f"rule (a GM with N (1 - phi) < {UNIT_ROOT_BIAS:g}, i.e. tau > T / {UNIT_ROOT_BIAS:g}, ranks after every "
+        "candidate without; `estimator.criteria.rw_in_disguise`) apply to every criterion. The binomial SE of a "
+        "share p is sqrt(p (1 - p) / R): for p = 80%, 5.7% at R = 50 and 4% at R = 100.",
         "",
-        f"The default criterion is `{DEFAULT_CRITERION}`.",
+        f"The default criterion is `{d}`. A case counts towards the issue's 80% target only where the CRLB says "
+        "every term of the truth is identifiable (every KF parameter's CRLB relative SD <= 50%).",
         "",
         "## Share of replications that chose the true model",
         "",
-        "| case | N | candidates | CRLB: largest rel. SD | identifiable | R | "
+        "| case | N | candidates | CRLB: largest rel. SD | R | "
         + " | ".join(f"`{c}`" for c in CRITERIA_STUDIED)
-        + " |",
-        "|---|---:|---|---:|---|---:|" + "---:|" * len(CRITERIA_STUDIED),
+        + f" | `{d}` without the RW rule | `{d}` +- SE | 80% |",
+        "|---|---:|---|---:|---:|" + "---:|" * len(CRITERIA_STUDIED) + "---:|---:|---|",
     ]
     detail = []
     sens = [
         "",
         "## Sensitivity: share of the truth chosen against the price c of one effective parameter",
         "",
-        "The criterion `Q + c o / 2`; c = 2 is the WIC, 2 log log N = 5.05 the `hq` and log N = 12.5 the `bic` "
-        "price at N = 2^18 (5.25 and 13.9 at 2^20).",
+        "The criterion `Q + c o / 2` (RW rule on); c = 2 is the WIC, 2 log log N = 5.05 the `hq` and log N = 12.5 "
+        "the `bic` price at N = 2^18 (5.25 and 13.9 at 2^20).",
         "",
         "| case | " + " | ".join(f"c = {c:g}" for c in PRICES) + " |",
         "|---|" + "---:|" * len(PRICES),
+    ]
+    bias = [
+        "",
+        f"## Sensitivity: share of the truth chosen by `{d}` against the RW rule's threshold",
+        "",
+        "A GM is an RW in disguise where N (1 - phi) < b (tau > T / b for tau >> dt). b = 0: no rule; 8.1, 14.1 and "
+        "20.7: the Dickey-Fuller normalised-bias critical values (5% without a mean, 5% and 1% with one); the "
+        f"shipped rule is b = {UNIT_ROOT_BIAS:g}.",
+        "",
+        "| case | " + " | ".join(f"b = {b:g}" for b in BIASES) + " |",
+        "|---|" + "---:|" * len(BIASES),
     ]
     for name, spec, kf, n, union in CASES:
         if name not in data:
@@ -268,11 +304,16 @@ def report(cache: str) -> list[str]:
         names = ["+".join(c) for c in cands]
         truth = names.index("+".join(parse_candidates([spec])[0]))
         rel, which = case_crlb(spec, kf, n)
-        ok = "yes" if rel <= 0.5 else "no"
         secs = sum(b["seconds"] for b in entry["blocks"])
+        share = tally[d][truth] / reps
+        se = math.sqrt(share * (1 - share) / reps)
+        off = tallies(entry, cands, n, levels, bias=0.0)[d][truth] / reps
+        verdict = "not identifiable (not counted)" if rel > 0.5 else ("met" if share >= 0.8 else "not met")
         lines.append(
             f"| {name} | 2^{int(math.log2(n))} | sub-models of {'+'.join(union)} ({len(cands)}) | {rel:.1%} ({which}) | "
-            f"{ok} | {reps} | " + " | ".join(f"{tally[c][truth] / reps:.0%}" for c in CRITERIA_STUDIED) + " |"
+            f"{reps} | "
+            + " | ".join(f"{tally[c][truth] / reps:.0%}" for c in CRITERIA_STUDIED)
+            + f" | {off:.0%} | {share:.0%} +- {se:.1%} | {verdict} |"
         )
         shown = [i for i, _ in enumerate(names) if any(tally[c][i] for c in CRITERIA_STUDIED)]
         detail += [
@@ -284,9 +325,14 @@ def report(cache: str) -> list[str]:
         ]
         for c in CRITERIA_STUDIED:
             detail.append(f"| `{c}` | " + " | ".join(str(tally[c][i]) for i in shown) + " |")
-        sens.append(f"| {name} | " + " | ".join(f"{v:.0%}" for v in price_shares(entry, cands, truth)) + " |")
+        sens.append(f"| {name} | " + " | ".join(f"{v:.0%}" for v in price_shares(entry, cands, truth, n)) + " |")
+        bias.append(
+            f"| {name} | "
+            + " | ".join(f"{tallies(entry, cands, n, levels, bias=b)[d][truth] / reps:.0%}" for b in BIASES)
+            + " |"
+        )
     head = ["", "## Confusion tables (how many replications chose each candidate; the truth in bold)"]
-    return lines + sens + head + detail
+    return lines + sens + bias + head + detail
 
 
 def main(argv=None) -> None:

@@ -9,11 +9,13 @@ import pytest
 from estimator.criteria import (
     CRITERIA,
     DEFAULT_CRITERION,
+    UNIT_ROOT_BIAS,
     choose,
     criterion_values,
     dominance,
     price,
     ranking,
+    rw_in_disguise,
 )
 from estimator.selection import select
 from sim.imu_models import NoiseModel
@@ -113,7 +115,7 @@ def test_small_monte_carlo_the_consistent_criterion_finds_wn_rw():
     counts = tuple(tuple(float(c.count(k)) for k in PROCESSES) for c in cands)
     n = 2**16
     u = union_u("WN+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 2e-4}], union)
-    obj, opt, dis = selection_records(jax.random.key(3), u, union, n, 25, eq, counts)
+    obj, opt, dis, _ = selection_records(jax.random.key(3), u, union, n, 25, eq, counts)
     p = [count_params(c) for c in cands]
     truth = ["+".join(c) for c in cands].index("WN+RW")
     hits = {}
@@ -123,3 +125,59 @@ def test_small_monte_carlo_the_consistent_criterion_finds_wn_rw():
         )
     assert hits[DEFAULT_CRITERION] >= 20, hits
     assert hits[DEFAULT_CRITERION] >= hits["asymptotic"], hits
+
+
+def test_rw_in_disguise_is_the_unit_root_threshold():
+    """``N (1 - phi) < 14.1`` with ``phi = exp(-1 / (f tau))``: the threshold correlation time is
+    ``tau* = -1 / (f log(1 - 14.1 / N))`` (about T / 14.1); just above it the GM is an RW in disguise."""
+    n, f = 2**18, 100.0
+    star = -1.0 / (f * math.log1p(-UNIT_ROOT_BIAS / n))
+    assert star == pytest.approx(n / f / UNIT_ROOT_BIAS, rel=1e-4)  # 185.9 s
+    assert rw_in_disguise(1.001 * star, n, f) and not rw_in_disguise(0.999 * star, n, f)
+    assert rw_in_disguise(math.inf, n, f)  # phi = 1
+    assert not rw_in_disguise(None, n, f) and not rw_in_disguise(math.nan, n, f)
+    assert not rw_in_disguise(10.0, n, f)  # the harness's 10 s GM at 44 min
+
+
+def test_a_slow_gm_has_the_wv_of_the_rw_of_its_innovation_variance():
+    """The docstring's formula: for dt << t << tau the GM's Haar WV is the RW's (gamma2 = sigma2)
+    times ``1 - 3 t / (8 tau)`` (closed forms of sim.imu_models); at tau = T / 14.1 the largest
+    dyadic scale T / 4 still holds about a third of the RW's WV."""
+    import jax.numpy as jnp
+
+    from sim.imu_models.gauss_markov import ar1_haar_wv
+
+    n, f = 2**18, 100.0
+    m = jnp.asarray([2.0**j for j in range(1, 17)])  # scales in samples
+    rw = (m * m + 2.0) / (12.0 * m)  # RW of gamma2 = 1
+    tau = 100.0 * n / f
+    b = 1.0 / (f * tau)
+    ratio = ar1_haar_wv(math.exp(-b), 1.0, m, b) / rw
+    first = 3.0 * (m / f) / (8.0 * tau)
+    assert jnp.all(jnp.abs((1.0 - ratio) / first - 1.0) < 2e-3)
+    b = UNIT_ROOT_BIAS / n  # N (1 - phi) = 14.1 to first order
+    top = float(ar1_haar_wv(math.exp(-b), 1.0, m[-1:], b)[0] / rw[-1])
+    assert 0.25 < top < 0.4
+
+
+def test_a_candidate_with_an_rw_in_disguise_ranks_after_those_without():
+    # best by value, but holding an RW in disguise: after every candidate without; white noise in disguise last
+    assert ranking([1.0, 9.0, 5.0], [3, 2, 2], ["x", "y", "z"], [False] * 3, [True, False, False]) == [2, 1, 0]
+    assert ranking([1.0, 9.0, 5.0], [3, 2, 2], ["x", "y", "z"], [False, False, True], [True, False, False]) == [1, 0, 2]
+    assert choose("hq", [3, 2], [0.0, 50.0], [6.0, 4.0], [False, False], n=4096, rw_disguised=[True, False]) == 1
+    assert choose("hq", [3, 2], [0.0, 50.0], [6.0, 4.0], [False, False], n=4096) == 0  # without the flag
+
+
+def test_select_flags_a_gm_standing_in_for_the_rw(wn_rw_series):
+    """WN+RW data (N = 4096, 41 s) offered WN+RW and WN+GM: the GM's fitted tau runs far beyond
+    T / 14.1 = 2.9 s, so WN+GM is flagged (JSON key ``rw_in_disguise``) and ranks after WN+RW."""
+    from estimator.report import ranking_table
+
+    sel = select(wn_rw_series, 100.0, ["WN+RW", "WN+GM"])
+    d = sel.to_dict()
+    gm = next(r for r in d["ranking"] if r["model"] == "WN+GM")
+    tau = next(c["kf"]["tau"] for c in gm["components"] if c["kind"] == "GM")
+    assert tau > 4096 / 100.0 / 14.1 and gm.get("rw_in_disguise") is True
+    assert d["best"] == "WN+RW" and gm["rank"] == 2
+    assert "rw_in_disguise" not in d["ranking"][0]
+    assert "random walk in disguise" in ranking_table(d)[1][1][-1]
