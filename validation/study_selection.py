@@ -40,7 +40,16 @@ import jax
 import jax.numpy as jnp
 
 from estimator.core import at_boundary, masked_wv, scales
-from estimator.criteria import CRITERIA, DEFAULT_CRITERION, UNIT_ROOT_BIAS, choose, dominance, ranking, rw_in_disguise
+from estimator.criteria import (
+    CRITERIA,
+    DEFAULT_CRITERION,
+    UNIT_ROOT_BIAS,
+    choose,
+    dominance,
+    price,
+    ranking,
+    rw_in_disguise,
+)
 from estimator.crlb import crlb
 from estimator.gmwm import fit_core
 from estimator.inference import model_covariance, simulate_wv
@@ -199,6 +208,33 @@ def case_crlb(spec, kf, n) -> tuple[float, str]:
     return rel[j], names[j]
 
 
+def detection_power(spec, kf, n, c) -> tuple[float, str]:
+    """The smallest, over the truth's terms, approximate power of the oracle test that keeps a term: the
+    likelihood ratio with the CRLB's information, its non-centrality ``lambda = z^2`` with
+    ``z = 1 / SD(log a)`` for a variance-like amplitude ``a`` (WN, QN, GM ``sigma2``, RW ``gamma2``) and
+    ``2 / SD(log mu^2)`` for a drift (``mu`` enters the mean linearly), against the threshold ``c p_k``
+    (the price c per parameter of the term, p_k of them):
+
+        power = Phi(z - sqrt(c p_k)) + Phi(-z - sqrt(c p_k)).
+
+    No criterion that prices a parameter at c keeps the term much more often (the bound is
+    asymptotic, and linear in the amplitude's log): a term with a CRLB relative SD of 29% on its
+    ``sqrt_q`` (58% on its variance, z = 1.7) is estimable, but kept by an oracle at c = 5.05 in ~30%
+    of recordings."""
+    b = crlb(spec, FREQ, n, kf)
+    lay = b.layout
+    phi = lambda v: 0.5 * (1.0 + math.erf(v / math.sqrt(2.0)))  # noqa: E731
+    best = (2.0, "")
+    for j, kind in enumerate(lay.kinds):
+        a = int(lay.amplitude[j])
+        z = (2.0 if kind == "DR" else 1.0) / math.sqrt(max(float(b.cov_u[a, a]), 1e-300))
+        t = math.sqrt(c * PROCESSES[kind].n_params)
+        power = phi(z - t) + phi(-z - t)
+        if power < best[0]:
+            best = (power, kind)
+    return best
+
+
 def _records(entry, n, bias=UNIT_ROOT_BIAS):
     """Per replication ``(objective, optimism, white_disguised, rw_disguised)``; the RW flag from the
     longest GM correlation time of each candidate (:func:`estimator.criteria.rw_in_disguise`, with the
@@ -268,8 +304,8 @@ def report(cache: str) -> list[str]:
         "",
         "| case | N | candidates | CRLB: largest rel. SD | R | "
         + " | ".join(f"`{c}`" for c in CRITERIA_STUDIED)
-        + f" | `{d}` without the RW rule | `{d}` +- SE | 80% |",
-        "|---|---:|---|---:|---:|" + "---:|" * len(CRITERIA_STUDIED) + "---:|---:|---|",
+        + f" | `{d}` without the RW rule | `{d}` +- SE | CRLB oracle at the `{d}` price | 80% |",
+        "|---|---:|---|---:|---:|" + "---:|" * len(CRITERIA_STUDIED) + "---:|---:|---:|---|",
     ]
     detail = []
     sens = [
@@ -308,12 +344,15 @@ def report(cache: str) -> list[str]:
         share = tally[d][truth] / reps
         se = math.sqrt(share * (1 - share) / reps)
         off = tallies(entry, cands, n, levels, bias=0.0)[d][truth] / reps
+        power, weakest = detection_power(spec, kf, n, price(d, n))
         verdict = "not identifiable (not counted)" if rel > 0.5 else ("met" if share >= 0.8 else "not met")
+        if verdict == "not met" and power < 0.8:
+            verdict = "not met: below the CRLB's detection limit"
         lines.append(
             f"| {name} | 2^{int(math.log2(n))} | sub-models of {'+'.join(union)} ({len(cands)}) | {rel:.1%} ({which}) | "
             f"{reps} | "
             + " | ".join(f"{tally[c][truth] / reps:.0%}" for c in CRITERIA_STUDIED)
-            + f" | {off:.0%} | {share:.0%} +- {se:.1%} | {verdict} |"
+            + f" | {off:.0%} | {share:.0%} +- {se:.1%} | {power:.0%} ({weakest}) | {verdict} |"
         )
         shown = [i for i, _ in enumerate(names) if any(tally[c][i] for c in CRITERIA_STUDIED)]
         detail += [
