@@ -28,7 +28,7 @@ Whatever the price, two rules of :mod:`estimator.selection` hold: a candidate do
 (more parameters and a strictly larger objective) never ranks above it (:func:`dominance`), and a
 candidate with a GM faster than two sampling intervals (white noise in disguise) ranks after every
 candidate without one. Its mirror, a GM slower than the recording can resolve (a random walk in
-disguise, :func:`rw_in_disguise`), ranks after every candidate without either. Ties go to fewer
+disguise, :func:`rw_in_disguise`: ``tau > T / 26``), ranks after every candidate without either. Ties go to fewer
 parameters, then to the model string.
 """
 
@@ -99,16 +99,25 @@ UNIT_ROOT_BIAS = 14.1
 """The 5% critical value of the Dickey-Fuller normalised-bias statistic ``N (1 - phi_hat)`` with an
 estimated mean, N -> infinity (Fuller 1976, Table 10.A.1; 8.1 without a mean, 20.7 at 1%): if the
 truth is a random walk (phi = 1), the AR(1) estimate from N noise-free samples has
-``N (1 - phi_hat) < 14.1`` with probability 95%."""
+``N (1 - phi_hat) < 14.1`` with probability 95%. The floor of :data:`RW_DISGUISE_BIAS`: no estimator
+tells an AR(1) from an RW more finely than the series' own least squares."""
+RW_DISGUISE_BIAS = 26.0
+"""The same 5% point for the GM that a GMWM fit puts in place of a true random walk: the 95% quantile
+of ``N (1 - phi_hat)`` of the WN+GM (or WN+QN+GM) candidate fitted to WN+RW and QN+WN+RW recordings
+(diagonal weighting, N = 2^18, 100 Hz; 100 draws of ``python -m validation.study_selection``, 95% range
+of that quantile about 19-28; ``results/selection.md``). It is larger than the Dickey-Fuller 14.1
+because the WV, blind to the mean and summarising the series by one variance per octave, under
+noise, holds less information on phi than the series itself: GMWM's slow GMs standing in for an RW
+had ``N (1 - phi)`` up to 26 in 95% of the draws."""
 
 
-def rw_in_disguise(tau, n: int, freq: float) -> bool:
+def rw_in_disguise(tau, n: int, freq: float, bias: float = RW_DISGUISE_BIAS) -> bool:
     """A GM of correlation time ``tau`` [s] fitted to N samples at ``freq`` [Hz] is a random walk in
-    disguise when ``N (1 - phi) < UNIT_ROOT_BIAS``, ``phi = exp(-1 / (freq tau))``: its phi lies
-    within the sampling spread of a unit root's estimate (the Dickey-Fuller test at 5% cannot reject
-    phi = 1 even without measurement noise, and the WV, blind to the mean, carries no more information
-    on phi than the series itself). Since ``1 - phi ~ dt / tau``, this is ``tau > T / 14.1`` for a
-    recording of ``T = N dt`` (186 s at N = 2^18 and 100 Hz).
+    disguise when ``N (1 - phi) < bias``, ``phi = exp(-1 / (freq tau))``: its phi lies within the
+    spread of the estimate that the fit gives a true unit root (:data:`RW_DISGUISE_BIAS`, 26 for
+    GMWM, at least the Dickey-Fuller 14.1), so the recording cannot tell it from phi = 1. Since
+    ``1 - phi ~ dt / tau``, this is ``tau > T / 26`` for a recording of ``T = N dt`` (101 s at
+    N = 2^18 and 100 Hz, 6.4 min at 10^6).
 
     Over such a recording the GM ``x_k = phi x_{k-1} + eta_k``, ``Var eta = sigma2`` (the innovation
     variance of :mod:`sim.imu_models.gauss_markov`), is the RW of ``gamma2 = sigma2`` (the same KF
@@ -118,11 +127,11 @@ def rw_in_disguise(tau, n: int, freq: float) -> bool:
     WV, where that scale's estimate has two to four degrees of freedom. A candidate holding one is
     ranked after every candidate without (the RW, one parameter fewer, is the model the data can
     support), as a GM faster than two samples is after the candidates with WN (where it stands for one).
-    the candidates with WN. ``tau = inf`` (phi = 1) is True; None or NaN (no GM) False."""
+    ``tau = inf`` (phi = 1) is True; None or NaN (no GM) False."""
     if tau is None or math.isnan(float(tau)) or float(tau) <= 0.0:
         return False
     one_minus_phi = -math.expm1(-1.0 / (float(freq) * float(tau)))
-    return n * one_minus_phi < UNIT_ROOT_BIAS
+    return n * one_minus_phi < bias
 
 
 def _finite(v: float) -> float:

@@ -226,7 +226,7 @@ def ranking_table(d: dict) -> tuple[list[str], list[list[str]]]:
         if r.get("white_in_disguise"):  # estimator.chain: a GM faster than two samples is white noise
             note = (note + "; " if note else "") + "GM tau < 2 dt: white noise in disguise, not eligible"
         if r.get("rw_in_disguise"):  # estimator.criteria.rw_in_disguise: a GM the recording cannot tell from an RW
-            note = (note + "; " if note else "") + "GM tau > T / 14.1: random walk in disguise, ranked after"
+            note = (note + "; " if note else "") + "GM tau > T / 26: random walk in disguise, ranked after"
         rows.append(
             [
                 str(r["rank"]),

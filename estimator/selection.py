@@ -207,7 +207,7 @@ class Selection:
     is ranked after every candidate without one, whatever its WIC (see :data:`MIN_GM_TAU_SAMPLES`)."""
     rw_in_disguise: list[bool] = dataclasses.field(default_factory=list)
     """Per candidate: it has a GM (not at its boundary) too slow for the recording to tell from a random
-    walk (:func:`estimator.criteria.rw_in_disguise`, ``tau > T / 14.1``): ranked after every candidate
+    walk (:func:`estimator.criteria.rw_in_disguise`, ``tau > T / 26``): ranked after every candidate
     with neither kind of disguise."""
 
     @property

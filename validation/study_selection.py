@@ -43,7 +43,7 @@ from estimator.core import at_boundary, masked_wv, scales
 from estimator.criteria import (
     CRITERIA,
     DEFAULT_CRITERION,
-    UNIT_ROOT_BIAS,
+    RW_DISGUISE_BIAS,
     choose,
     dominance,
     price,
@@ -235,7 +235,7 @@ def detection_power(spec, kf, n, c) -> tuple[float, str]:
     return best
 
 
-def _records(entry, n, bias=UNIT_ROOT_BIAS):
+def _records(entry, n, bias=RW_DISGUISE_BIAS):
     """Per replication ``(objective, optimism, white_disguised, rw_disguised)``; the RW flag from the
     longest GM correlation time of each candidate (:func:`estimator.criteria.rw_in_disguise`, with the
     threshold ``N (1 - phi) < bias``; ``bias = 0`` switches the rule off)."""
@@ -243,12 +243,12 @@ def _records(entry, n, bias=UNIT_ROOT_BIAS):
         taus = blk.get("gm_tau_max") or [[0.0] * len(o) for o in blk["objective"]]
         for obj, opt, dis, tmax in zip(blk["objective"], blk["optimism"], blk["disguised"], taus, strict=True):
             rw = [t > 0 and n * -math.expm1(-1.0 / (FREQ * t)) < bias for t in tmax]
-            if bias == UNIT_ROOT_BIAS:
+            if bias == RW_DISGUISE_BIAS:
                 assert rw == [t > 0 and rw_in_disguise(t, n, FREQ) for t in tmax]
             yield obj, opt, dis, rw
 
 
-def tallies(entry, cands, n, levels, bias=UNIT_ROOT_BIAS):
+def tallies(entry, cands, n, levels, bias=RW_DISGUISE_BIAS):
     """Per criterion, per candidate: how many replications chose it (the RW rule at ``bias``)."""
     p = [count_params(c) for c in cands]
     out = {c: [0] * len(cands) for c in CRITERIA_STUDIED}
@@ -261,7 +261,7 @@ def tallies(entry, cands, n, levels, bias=UNIT_ROOT_BIAS):
 CRITERIA_STUDIED = tuple(c for c in CRITERIA if c != "bootstrap")
 PRICES = (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 12.5)
 """Prices c of one effective parameter for the sensitivity table (2: the WIC; 5.0: hq and 12.5: bic at 2^18)."""
-BIASES = (0.0, 8.1, UNIT_ROOT_BIAS, 20.7, 40.0)
+BIASES = (0.0, 8.1, 14.1, 20.7, RW_DISGUISE_BIAS, 40.0)
 """Thresholds of the RW rule ``N (1 - phi) < bias`` for its sensitivity table (0: no rule; 8.1 / 14.1 / 20.7:
 the Dickey-Fuller 5% without a mean, 5% and 1% with a mean)."""
 
@@ -293,7 +293,7 @@ def report(cache: str) -> list[str]:
         "weighting. Every replication fits the union of the candidates once (all its sub-models) and ranks the "
         "candidates by each criterion of `estimator.criteria` on the same fits (one Monte Carlo, every criterion). "
         "The dominance rule, the white-in-disguise rule (a GM with tau < 2 dt ranks last) and the RW-in-disguise "
-        f"rule (a GM with N (1 - phi) < {UNIT_ROOT_BIAS:g}, i.e. tau > T / {UNIT_ROOT_BIAS:g}, ranks after every "
+        f"rule (a GM with N (1 - phi) < {RW_DISGUISE_BIAS:g}, i.e. tau > T / {RW_DISGUISE_BIAS:g}, ranks after every "
         "candidate without; `estimator.criteria.rw_in_disguise`) apply to every criterion. The binomial SE of a "
         "share p is sqrt(p (1 - p) / R): for p = 80%, 5.7% at R = 50 and 4% at R = 100.",
         "",
@@ -324,7 +324,8 @@ def report(cache: str) -> list[str]:
         "",
         "A GM is an RW in disguise where N (1 - phi) < b (tau > T / b for tau >> dt). b = 0: no rule; 8.1, 14.1 and "
         "20.7: the Dickey-Fuller normalised-bias critical values (5% without a mean, 5% and 1% with one); the "
-        f"shipped rule is b = {UNIT_ROOT_BIAS:g}.",
+        f"shipped rule is b = {RW_DISGUISE_BIAS:g}, the 95% quantile of N (1 - phi) of the GM that GMWM fits in place "
+        "of the true RW (the WN+GM candidate of WN+RW, the WN+QN+GM of QN+WN+RW; see the null table below).",
         "",
         "| case | " + " | ".join(f"b = {b:g}" for b in BIASES) + " |",
         "|---|" + "---:|" * len(BIASES),
@@ -371,7 +372,56 @@ def report(cache: str) -> list[str]:
             + " |"
         )
     head = ["", "## Confusion tables (how many replications chose each candidate; the truth in bold)"]
-    return lines + sens + bias + head + detail
+    return lines + sens + bias + null_table(data) + head + detail
+
+
+def null_table(data) -> list[str]:
+    """The spread of ``N (1 - phi_hat)`` of the GM that GMWM fits in place of a true RW: per case whose
+    truth has an RW and no GM, the candidate with the RW replaced by a GM (its longest GM tau is
+    recorded in every replication, chosen or not); the calibration of :data:`RW_DISGUISE_BIAS`."""
+    out = [
+        "",
+        "## The GM in place of the true RW: the spread of N (1 - phi) (the RW rule's calibration)",
+        "",
+        "Per replication, the fit of the candidate with the truth's RW replaced by a GM (chosen or not); "
+        "N (1 - phi) near 0 is a unit root. The Dickey-Fuller 5% point for the noise-free series' own AR(1) "
+        f"estimate is 14.1; the rule uses b = {RW_DISGUISE_BIAS:g}, the pooled 95% quantile of these draws.",
+        "",
+        "| case | stand-in | R | median | 90% | 95% | share < 14.1 | share < b |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    pooled = []
+    for name, spec, _, n, union in CASES:
+        kinds = parse_candidates([spec])[0]
+        if name not in data or "RW" not in kinds or "GM" in kinds:
+            continue
+        stand = "+".join(parse_candidates(["+".join("GM" if k == "RW" else k for k in kinds)])[0])
+        names = ["+".join(c) for c in candidates_of(union)]
+        if stand not in names:
+            continue
+        i = names.index(stand)
+        vals = sorted(
+            n * -math.expm1(-1.0 / (FREQ * t[i])) if t[i] > 0 else math.inf
+            for b in data[name]["blocks"]
+            for t in b.get("gm_tau_max", [])
+        )
+        if not vals:
+            continue
+        pooled += vals
+        q = lambda v, a: v[min(len(v) - 1, int(a * len(v)))]  # noqa: E731
+        out.append(
+            f"| {name} | {stand} | {len(vals)} | {q(vals, 0.5):.1f} | {q(vals, 0.9):.1f} | {q(vals, 0.95):.1f} | "
+            f"{sum(v < 14.1 for v in vals) / len(vals):.0%} | {sum(v < RW_DISGUISE_BIAS for v in vals) / len(vals):.0%} |"
+        )
+    if pooled:
+        pooled.sort()
+        k = 0.95 * len(pooled)
+        out.append(
+            f"| pooled | | {len(pooled)} | {pooled[len(pooled) // 2]:.1f} | {pooled[int(0.9 * len(pooled))]:.1f} | "
+            f"{pooled[min(len(pooled) - 1, int(k))]:.1f} | {sum(v < 14.1 for v in pooled) / len(pooled):.0%} | "
+            f"{sum(v < RW_DISGUISE_BIAS for v in pooled) / len(pooled):.0%} |"
+        )
+    return out
 
 
 def main(argv=None) -> None:

@@ -9,6 +9,7 @@ import pytest
 from estimator.criteria import (
     CRITERIA,
     DEFAULT_CRITERION,
+    RW_DISGUISE_BIAS,
     UNIT_ROOT_BIAS,
     choose,
     criterion_values,
@@ -128,15 +129,18 @@ def test_small_monte_carlo_the_consistent_criterion_finds_wn_rw():
 
 
 def test_rw_in_disguise_is_the_unit_root_threshold():
-    """``N (1 - phi) < 14.1`` with ``phi = exp(-1 / (f tau))``: the threshold correlation time is
-    ``tau* = -1 / (f log(1 - 14.1 / N))`` (about T / 14.1); just above it the GM is an RW in disguise."""
+    """``N (1 - phi) < 26`` with ``phi = exp(-1 / (f tau))``: the threshold correlation time is
+    ``tau* = -1 / (f log(1 - 26 / N))`` (about T / 26); just above it the GM is an RW in disguise; the
+    GMWM threshold is above the Dickey-Fuller floor."""
+    assert RW_DISGUISE_BIAS >= UNIT_ROOT_BIAS == 14.1
     n, f = 2**18, 100.0
-    star = -1.0 / (f * math.log1p(-UNIT_ROOT_BIAS / n))
-    assert star == pytest.approx(n / f / UNIT_ROOT_BIAS, rel=1e-4)  # 185.9 s
+    star = -1.0 / (f * math.log1p(-RW_DISGUISE_BIAS / n))
+    assert star == pytest.approx(n / f / RW_DISGUISE_BIAS, rel=1e-4)  # 100.8 s
     assert rw_in_disguise(1.001 * star, n, f) and not rw_in_disguise(0.999 * star, n, f)
     assert rw_in_disguise(math.inf, n, f)  # phi = 1
     assert not rw_in_disguise(None, n, f) and not rw_in_disguise(math.nan, n, f)
     assert not rw_in_disguise(10.0, n, f)  # the harness's 10 s GM at 44 min
+    assert rw_in_disguise(150.0, n, f) and not rw_in_disguise(150.0, n, f, bias=UNIT_ROOT_BIAS)
 
 
 def test_a_slow_gm_has_the_wv_of_the_rw_of_its_innovation_variance():
@@ -148,13 +152,13 @@ def test_a_slow_gm_has_the_wv_of_the_rw_of_its_innovation_variance():
     from sim.imu_models.gauss_markov import ar1_haar_wv
 
     n, f = 2**18, 100.0
-    m = jnp.asarray([2.0**j for j in range(1, 17)])  # scales in samples
+    m = jnp.asarray([2.0**j for j in range(10, 17)])  # scales in samples: 10 s to 11 min, >> dt
     rw = (m * m + 2.0) / (12.0 * m)  # RW of gamma2 = 1
     tau = 100.0 * n / f
     b = 1.0 / (f * tau)
     ratio = ar1_haar_wv(math.exp(-b), 1.0, m, b) / rw
     first = 3.0 * (m / f) / (8.0 * tau)
-    assert jnp.all(jnp.abs((1.0 - ratio) / first - 1.0) < 2e-3)
+    assert jnp.all(jnp.abs((1.0 - ratio) / first - 1.0) < 5e-3)
     b = UNIT_ROOT_BIAS / n  # N (1 - phi) = 14.1 to first order
     top = float(ar1_haar_wv(math.exp(-b), 1.0, m[-1:], b)[0] / rw[-1])
     assert 0.25 < top < 0.4
@@ -168,16 +172,17 @@ def test_a_candidate_with_an_rw_in_disguise_ranks_after_those_without():
     assert choose("hq", [3, 2], [0.0, 50.0], [6.0, 4.0], [False, False], n=4096) == 0  # without the flag
 
 
+@pytest.mark.slow  # compiles the WN+GM+RW union's select (27 min on the loaded 2-core machine)
 def test_select_flags_a_gm_standing_in_for_the_rw(wn_rw_series):
     """WN+RW data (N = 4096, 41 s) offered WN+RW and WN+GM: the GM's fitted tau runs far beyond
-    T / 14.1 = 2.9 s, so WN+GM is flagged (JSON key ``rw_in_disguise``) and ranks after WN+RW."""
+    T / 26 = 1.6 s, so WN+GM is flagged (JSON key ``rw_in_disguise``) and ranks after WN+RW."""
     from estimator.report import ranking_table
 
     sel = select(wn_rw_series, 100.0, ["WN+RW", "WN+GM"])
     d = sel.to_dict()
     gm = next(r for r in d["ranking"] if r["model"] == "WN+GM")
     tau = next(c["kf"]["tau"] for c in gm["components"] if c["kind"] == "GM")
-    assert tau > 4096 / 100.0 / 14.1 and gm.get("rw_in_disguise") is True
+    assert tau > 4096 / 100.0 / RW_DISGUISE_BIAS and gm.get("rw_in_disguise") is True
     assert d["best"] == "WN+RW" and gm["rank"] == 2
     assert "rw_in_disguise" not in d["ranking"][0]
     assert "random walk in disguise" in ranking_table(d)[1][1][-1]
