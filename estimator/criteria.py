@@ -105,7 +105,8 @@ RW_DISGUISE_BIAS = 26.0
 """The same 5% point for the GM that a GMWM fit puts in place of a true random walk: the 95% quantile
 of ``N (1 - phi_hat)`` of the WN+GM (or WN+QN+GM) candidate fitted to WN+RW and QN+WN+RW recordings
 (diagonal weighting, N = 2^18, 100 Hz; 100 draws of ``python -m validation.study_selection``, 95% range
-of that quantile about 19-28; ``results/selection.md``). It is larger than the Dickey-Fuller 14.1
+of that quantile about 19-28; over all 196 draws of that study, the harness's WN+RW included, it is 22
+and 97% lie below 26; ``results/selection.md``). It is larger than the Dickey-Fuller 14.1
 because the WV, blind to the mean and summarising the series by one variance per octave, under
 noise, holds less information on phi than the series itself: GMWM's slow GMs standing in for an RW
 had ``N (1 - phi)`` up to 26 in 95% of the draws."""

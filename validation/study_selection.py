@@ -385,9 +385,10 @@ def null_table(data) -> list[str]:
         "",
         "Per replication, the fit of the candidate with the truth's RW replaced by a GM (chosen or not); "
         "N (1 - phi) near 0 is a unit root. The Dickey-Fuller 5% point for the noise-free series' own AR(1) "
-        f"estimate is 14.1; the rule uses b = {RW_DISGUISE_BIAS:g}, the pooled 95% quantile of these draws.",
+        f"estimate is 14.1; the rule uses b = {RW_DISGUISE_BIAS:g}, the 95% quantile of the first 100 draws (WN+RW and "
+        "QN+WN+RW, 50 each; the harness's WN+RW and the further QN+WN+RW draws came after it was set).",
         "",
-        "| case | stand-in | R | median | 90% | 95% | share < 14.1 | share < b |",
+        "| case | stand-in | R (GM off its boundary) | median | 90% | 95% | share < 14.1 | share < b |",
         "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     pooled = []
@@ -400,17 +401,15 @@ def null_table(data) -> list[str]:
         if stand not in names:
             continue
         i = names.index(stand)
-        vals = sorted(
-            n * -math.expm1(-1.0 / (FREQ * t[i])) if t[i] > 0 else math.inf
-            for b in data[name]["blocks"]
-            for t in b.get("gm_tau_max", [])
-        )
+        taus = [t[i] for b in data[name]["blocks"] for t in b.get("gm_tau_max", [])]
+        vals = sorted(n * -math.expm1(-1.0 / (FREQ * t)) for t in taus if t > 0)  # 0: the GM at its boundary
         if not vals:
             continue
         pooled += vals
         q = lambda v, a: v[min(len(v) - 1, int(a * len(v)))]  # noqa: E731
         out.append(
-            f"| {name} | {stand} | {len(vals)} | {q(vals, 0.5):.1f} | {q(vals, 0.9):.1f} | {q(vals, 0.95):.1f} | "
+            f"| {name} | {stand} | {len(taus)} ({len(vals)}) | {q(vals, 0.5):.1f} | {q(vals, 0.9):.1f} | "
+            f"{q(vals, 0.95):.1f} | "
             f"{sum(v < 14.1 for v in vals) / len(vals):.0%} | {sum(v < RW_DISGUISE_BIAS for v in vals) / len(vals):.0%} |"
         )
     if pooled:
