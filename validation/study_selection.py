@@ -217,8 +217,9 @@ def detection_power(spec, kf, n, c) -> tuple[float, str]:
 
         power = Phi(z - sqrt(c p_k)) + Phi(-z - sqrt(c p_k)).
 
-    No criterion that prices a parameter at c keeps the term much more often (the bound is
-    asymptotic, and linear in the amplitude's log): a term with a CRLB relative SD of 29% on its
+    An approximation, not a strict bound (asymptotic, linear in the amplitude's log, with the
+    information at the truth; the harness's WN+GM+RW beat its 90% with 100%); it says which cases no
+    criterion at price c can be expected to get right 80% of the time: a term with a CRLB relative SD of 29% on its
     ``sqrt_q`` (58% on its variance, z = 1.7) is estimable, but kept by an oracle at c = 5.05 in ~30%
     of recordings."""
     b = crlb(spec, FREQ, n, kf)
