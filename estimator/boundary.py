@@ -26,6 +26,28 @@ its boundary (``x <= 0``) ``L = 0``: the one-sided interval ``[0, U se_a]``. It 
 probability ``level`` for every ``a >= 0``, zero included (checked in ``tests/estimator/test_boundary.py``
 against a Monte Carlo of the Gaussian problem).
 
+The estimate is not Gaussian near zero. ``z_a`` is a linear combination ``c^T nu_hat`` of the WV
+estimates, and the largest scales, which carry a weak random walk's signal, have few degrees of
+freedom (``eta3``, about ``M_j / tau_j``): ``z_a`` is a weighted sum of chi-square variables, skewed to
+the right (skewness about 1.5 for WN+RW at 2^15 samples). With the Gaussian ``c(0) = 1.645^2`` the
+test of ``a = 0`` rejected 10.5% of the series of a WN whose random walk was zero (R = 400), and 56-65%
+of the fits fell below zero against the Gaussian's 50%. So the critical value of each hypothesis is
+taken under the three-moment (Pearson type III) law of ``x`` that matches the mean ``m``, the unit
+variance and the skewness
+
+    gamma(a) = kappa_3(a) / (c^T V(a) c)^(3/2)
+
+of ``z_a`` under ``a`` (:func:`_skewness`; ``kappa_3`` the third cumulant of the quadratic form,
+:func:`estimator.wv_cumulants.contrast_cumulants`, exact traces checked at small N): ``c(a)`` solves
+``P_a(lambda <= c) = level`` (:func:`skewed_critical`). The ordering of the sample space is still the
+Gaussian likelihood ratio's; only its calibration changes, so the set keeps its form (``[0, U]`` at
+the boundary) and its coverage is the law's. Why the three-moment law and not a simulation of the
+WV law: it is deterministic, costs three spectral sums per amplitude (no key, no draws), and it is the
+classic approximation of a weighted chi-square sum (Pearson 1959; Imhof 1961; Liu, Tang and Zhang
+2009), which matched the Monte Carlo tail of the RW contrast (``tests/estimator/test_wv_cumulants.py``):
+the test at zero then rejects 4.0% instead of 6.3% (R = 400, seed of ``/tmp`` diagnostics). Only the
+classic estimator (``eff = 1``) is calibrated; the robust one keeps the Gaussian table.
+
 Which interval a parameter gets (:func:`boundary_bounds`):
 
 - a component at its boundary: the Feldman-Cousins interval ``[0, U se]`` of its amplitude (before,
@@ -43,7 +65,7 @@ and only its estimated ``sigma2`` gets ``[0, U se]``.
 
 from __future__ import annotations
 
-from functools import cache
+from functools import cache, partial
 
 import jax
 import jax.numpy as jnp
@@ -51,6 +73,7 @@ from jaxtyping import Array, Float
 
 from .core import masked_wv
 from .layout import Layout
+from .wv_cumulants import contrast_cumulants, pearson_cdf
 
 FC_SIGNIFICANCE = 4.0
 """Below this many standard errors above zero (``x = z_a / se_a``) an amplitude's interval is widened
@@ -73,14 +96,31 @@ def _normal_cdf(x):
     return jax.scipy.special.ndtr(x)
 
 
-def _coverage(m, c):
-    """``P_m(lambda <= c)`` for ``x ~ N(m, 1)``: ``x >= 0`` with ``|x - m| <= sqrt c``, or ``x < 0``
-    with ``m^2 - 2 x m <= c``, i.e. ``x >= (m^2 - c) / (2 m)``."""
+def _coverage(m, c, cdf=_normal_cdf):
+    """``P_m(lambda <= c)`` for ``x = m + e``, ``e`` of CDF ``cdf`` (default ``N(0, 1)``): ``x >= 0``
+    with ``|x - m| <= sqrt c``, or ``x < 0`` with ``m^2 - 2 x m <= c``, i.e. ``x >= (m^2 - c) / (2 m)``."""
     s = jnp.sqrt(c)
-    upper = _normal_cdf(s) - _normal_cdf(jnp.maximum(-s, -m))
+    upper = cdf(s) - cdf(jnp.maximum(-s, -m))
     lo = jnp.where(m > 0, (jnp.square(m) - c) / (2.0 * jnp.where(m > 0, m, 1.0)), -jnp.inf)
-    lower = jnp.maximum(_normal_cdf(-m) - _normal_cdf(jnp.minimum(lo, 0.0) - m), 0.0)
+    lower = jnp.maximum(cdf(-m) - cdf(jnp.minimum(lo, 0.0) - m), 0.0)
     return jnp.maximum(upper, 0.0) + lower
+
+
+def skewed_critical(m, skew, level: float):
+    """``c(m)`` with ``P_m(lambda <= c) = level`` when ``x - m`` has the standardised three-moment
+    law of skewness ``skew`` (:func:`estimator.wv_cumulants.pearson_cdf`), by bisection on
+    ``[0, 400]`` (the Gaussian table's :func:`fc_table` for ``skew = 0``)."""
+    cdf = partial(pearson_cdf, skew=skew)
+    lo, hi = jnp.zeros_like(m), jnp.full_like(m, 400.0)
+
+    def step(_, b):
+        a, c = b
+        mid = 0.5 * (a + c)
+        below = _coverage(m, mid, cdf) < level
+        return jnp.where(below, mid, a), jnp.where(below, c, mid)
+
+    lo, hi = jax.lax.fori_loop(0, _BISECT, step, (lo, hi))
+    return 0.5 * (lo + hi)
 
 
 @cache
@@ -108,7 +148,7 @@ def fc_interval(x: Float[Array, "..."], level: float = 0.95) -> tuple[Array, Arr
     return fc_amplitude_interval(x, lambda a: jnp.ones_like(a), level)
 
 
-def fc_amplitude_interval(z, variance, level: float = 0.95) -> tuple[Array, Array]:
+def fc_amplitude_interval(z, variance, level: float = 0.95, skew=None) -> tuple[Array, Array]:
     """The Feldman-Cousins set ``{a >= 0 : lambda(z / s(a), a / s(a)) <= c(a / s(a))}`` of an amplitude
     observed as ``z ~ N(a, s(a)^2)``, ``s(a)^2 = variance(a)``. Each hypothesis ``a`` is tested with its
     own standard error, as the inversion of a test must (with the SE at the fit, a larger estimate
@@ -121,9 +161,14 @@ def fc_amplitude_interval(z, variance, level: float = 0.95) -> tuple[Array, Arra
     def sd(a):
         return jnp.sqrt(jnp.maximum(variance(a), 1e-300))
 
+    def critical(a, m):
+        if skew is None:
+            return jnp.interp(m, grid, crit)
+        return skewed_critical(m, skew(a), float(level))
+
     def excess(a):
         s = sd(a)
-        return _lambda(z / s, a / s) - jnp.interp(a / s, grid, crit)
+        return _lambda(z / s, a / s) - critical(a, a / s)
 
     top = jnp.maximum(z, 0.0)  # the constrained estimate, inside the set
     reach = top + 40.0 * sd(top)
@@ -144,7 +189,9 @@ def fc_amplitude_interval(z, variance, level: float = 0.95) -> tuple[Array, Arra
     return lower, upper
 
 
-def amplitude_intervals(layout: Layout, u, mask, nu_hat, tau, whiten, cov, cov_at, weighting: str, level: float):
+def amplitude_intervals(
+    layout: Layout, u, mask, nu_hat, tau, whiten, cov, cov_at, weighting: str, level: float, n: int | None = None, eff=1.0
+):
     """``(z_a, se_a, lo_a, hi_a)`` per component: the unconstrained (linearised) estimate of each
     amplitude on its linear scale, its GMWM sandwich standard error at the fit, and its
     Feldman-Cousins interval (:func:`fc_amplitude_interval`).
@@ -182,10 +229,39 @@ def amplitude_intervals(layout: Layout, u, mask, nu_hat, tau, whiten, cov, cov_a
             c = v0 + a * c1 + jnp.square(a) * c2
             return variances(whitening(c, weighting), c)[0][k]
 
-        lk, hk = fc_amplitude_interval(z[k], variance, level)
+        skew = None
+        if n is not None and eff == 1.0:  # the classic estimator: the skewness of the WV's chi-square law
+            skew = _skewness(layout, u, mask, k, (a_pinv @ whiten)[amp[k]], n, (v0, c1, c2))
+        lk, hk = fc_amplitude_interval(z[k], variance, level, skew)
         lo.append(lk)
         hi.append(hk)
     return z, se, jnp.stack(lo), jnp.stack(hi)
+
+
+def _skewness(layout: Layout, u, mask, k: int, contrast, n: int, cov_poly):
+    """``a -> gamma(a)``: the skewness of the linearised amplitude ``z_k = contrast^T nu_hat`` under
+    the hypothesis that component k has amplitude ``a`` (the others at the fit),
+
+        gamma(a) = kappa_3(a) / (contrast^T V(a) contrast)^(3/2),
+
+    ``kappa_3`` the Gaussian third cumulant (:func:`estimator.wv_cumulants.contrast_cumulants`, a
+    cubic in ``a``) and ``V(a) = V0 + a V1 + a^2 V2`` the model covariance of the WV (all its terms:
+    quantization's cumulant, a trend's, the floor). The contrast is the fit's (its weighting); the
+    skewness does not depend on its scale, and only little on the weighting."""
+    first = layout.first_level - 1
+    c_full = jnp.concatenate([jnp.zeros(first), contrast])  # a scale-range fit: the scales below are unused
+    others = jnp.asarray(mask).at[k].set(0.0)
+    unit_u = u.at[jnp.asarray(layout.amplitude)].set(0.0)  # every amplitude one
+    spec0 = layout.difference_spectrum(u, others)
+    spec1 = layout.difference_spectrum(unit_u, jnp.zeros(layout.n_components).at[k].set(1.0))
+    _, k3 = contrast_cumulants(c_full, spec0, spec1, n)
+    v0, c1, c2 = (contrast @ v @ contrast for v in cov_poly)
+
+    def skew(a):
+        var = jnp.maximum(v0 + a * c1 + jnp.square(a) * c2, 1e-300)
+        return (k3[0] + a * (k3[1] + a * (k3[2] + a * k3[3]))) / var**1.5
+
+    return skew
 
 
 def amplitude_entries(layout: Layout) -> tuple[list[bool], list[bool]]:

@@ -322,17 +322,51 @@ def _asymptotic_core(u, nu_hat, tau, pilot_cov, at_boundary, freq, layout, weigh
     l_est, se_est, l_kf, se_kf = asymptotic_links(layout, u, mask, tau, whiten, cov, freq)
     cov_at = partial(model_covariance, layout, mask=mask, nu_hat=nu_hat, n=n, eff=eff)
     return boundary_aware(
-        layout, u, mask, nu_hat, tau, whiten, cov, at_boundary, freq, level, l_est, se_est, l_kf, se_kf, cov_at, weighting
+        layout,
+        u,
+        mask,
+        nu_hat,
+        tau,
+        whiten,
+        cov,
+        at_boundary,
+        freq,
+        level,
+        l_est,
+        se_est,
+        l_kf,
+        se_kf,
+        cov_at,
+        weighting,
+        n=n,
+        eff=eff,
     )
 
 
 def boundary_aware(
-    layout, u, mask, nu_hat, tau, whiten, cov, at_boundary, freq, level, l_est, se_est, l_kf, se_kf, cov_at, weighting
+    layout,
+    u,
+    mask,
+    nu_hat,
+    tau,
+    whiten,
+    cov,
+    at_boundary,
+    freq,
+    level,
+    l_est,
+    se_est,
+    l_kf,
+    se_kf,
+    cov_at,
+    weighting,
+    n=None,
+    eff=1.0,
 ):
     """The delta-method intervals ``l -/+ z se``, with the amplitude of a component at (or within
     ``FC_SIGNIFICANCE`` standard errors of) its boundary given its Feldman-Cousins interval
     (:mod:`estimator.boundary`): ``[0, upper]`` at the boundary, the hull of both above it."""
-    z_a, se_a, lo_a, hi_a = amplitude_intervals(layout, u, mask, nu_hat, tau, whiten, cov, cov_at, weighting, level)
+    z_a, se_a, lo_a, hi_a = amplitude_intervals(layout, u, mask, nu_hat, tau, whiten, cov, cov_at, weighting, level, n, eff)
     use_e, use_k, flo_e, fhi_e, flo_k, fhi_k, hull_e, hull_k, zero_e, zero_k = boundary_bounds(
         layout, u, at_boundary, z_a, se_a, lo_a, hi_a, freq
     )

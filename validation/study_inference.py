@@ -36,7 +36,7 @@ from estimator.inference import (
 )
 from estimator.layout import Layout, layout_of
 from sim.imu_models import PROCESSES, NoiseModel
-from validation.files import emit
+from validation.files import emit, write_atomic
 from validation.timing import machine
 
 # (name, model, KF table): each model is identifiable at the shortest length and the highest
@@ -56,6 +56,8 @@ EXTRA_CASES = (
     ("WN+DR", "WN+DR", [{"sqrt_q": 1e-3}, {"omega": 1e-5}], 2**19, 50.0),
     ("QN+WN+RW", "QN+WN+RW", [{"Q": 3e-3}, {"sqrt_q": 1e-3}, {"sqrt_q": 3e-4}], 2**15, 100.0),
     ("QN+WN+RW", "QN+WN+RW", [{"Q": 3e-3}, {"sqrt_q": 1e-3}, {"sqrt_q": 3e-4}], 2**18, 100.0),
+    ("WN+RW (RW 3e-5)", "WN+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-5}], 2**15, 100.0),
+    ("WN+RW (RW 1e-4)", "WN+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 1e-4}], 2**15, 100.0),
 )
 
 
@@ -82,8 +84,11 @@ def _replicate_fits(key, u, freq, layout, n, reps, weighting):
     return fits_of_wv(nu, layout, freq, weighting, n, False, 1.0)
 
 
-def coverage_rows(reps: int, weighting: str, seed: int = 0, only: str | None = None):
-    """One row per (model, N, f, KF parameter): coverage of the asymptotic 95% interval."""
+def coverage_rows(
+    reps: int, weighting: str, seed: int = 0, only: str | None = None, block: int | None = None, partial_out=None
+):
+    """One row per (model, N, f, KF parameter): coverage of the asymptotic 95% interval. With
+    ``block``, the extra cases run in blocks of that many replications (:func:`_blocked`)."""
     rows = []
     case = 0
     for name, spec, kf in COVERAGE_CASES:
@@ -104,14 +109,40 @@ def coverage_rows(reps: int, weighting: str, seed: int = 0, only: str | None = N
         if only and name not in only.split(","):
             continue
         layout, u = true_u(spec, kf, freq)
-        t = time.perf_counter()
-        fits = _replicate_fits(jax.random.key(1000 * seed + 100 + extra), u, freq, layout, n, reps, weighting)
-        ci = asymptotic_intervals(fits)
-        jax.block_until_ready(ci.kf_low)
-        dt = time.perf_counter() - t
         truth = jnp.exp(links(layout, u, freq)[1])
+        key = jax.random.key(1000 * seed + 100 + extra)
+        t = time.perf_counter()
+        if block is None:
+            fits = _replicate_fits(key, u, freq, layout, n, reps, weighting)
+            ci = asymptotic_intervals(fits)
+            jax.block_until_ready(ci.kf_low)
+        else:
+            fits, ci = _blocked(key, u, freq, layout, n, reps, weighting, block, name, truth, t, partial_out)
+        dt = time.perf_counter() - t
         rows += _rows(name, n, freq, layout, truth, ci, fits, dt)
     return rows
+
+
+def _blocked(key, u, freq, layout, n, reps, weighting, block, name, truth, t0, partial_out):
+    """The fits and intervals of ``reps`` replications in blocks of ``block`` (block i draws from
+    ``fold_in(key, i)``: other draws than one batch of ``reps``), so that memory stays bounded and,
+    with ``partial_out``, the rows of the blocks done so far are written after each block."""
+    parts = []
+    for i, start in enumerate(range(0, reps, block)):
+        size = min(block, reps - start)
+        fits = _replicate_fits(jax.random.fold_in(key, i), u, freq, layout, n, size, weighting)
+        ci = asymptotic_intervals(fits)
+        jax.block_until_ready(ci.kf_low)
+        parts.append((fits, ci))
+        fits, ci = jax.tree.map(lambda *x: jnp.concatenate(x), *parts) if len(parts) > 1 else parts[0]
+        if partial_out:
+            rows = _rows(name, n, freq, layout, truth, ci, fits, time.perf_counter() - t0)
+            write_atomic(f"{partial_out}.{_slug(name)}.md", "\n".join(_table(rows, "time")) + "\n")
+    return fits, ci
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name)
 
 
 def _rows(name, n, freq, layout, truth, ci, fits, seconds):
@@ -373,6 +404,8 @@ def main(argv=None) -> str:
     p.add_argument("--lengths", default=None, help="comma-separated series lengths (coverage)")
     p.add_argument("--only", default=None, help="coverage cases by name (comma-separated)")
     p.add_argument("--out", default=None)
+    p.add_argument("--block", type=int, default=None, help="extra coverage cases in blocks of this many replications")
+    p.add_argument("--partial", default=None, help="after each block, write the rows so far to PARTIAL.<case>.md")
     args = p.parse_args(argv)
     global LENGTHS
     if args.lengths:
@@ -380,7 +413,7 @@ def main(argv=None) -> str:
     t0 = time.perf_counter()
     if args.study == "coverage":
         reps = args.reps or 500
-        rows = coverage_rows(reps, args.weighting, only=args.only)
+        rows = coverage_rows(reps, args.weighting, only=args.only, block=args.block, partial_out=args.partial)
         lines = _header(
             "Coverage of the asymptotic 95% intervals (delta method, GMWM sandwich)",
             reps,
