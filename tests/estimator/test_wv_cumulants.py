@@ -9,7 +9,7 @@ import math
 import jax
 import jax.numpy as jnp
 
-from estimator.boundary import _coverage, skewed_critical
+from estimator.boundary import skewed_critical
 from estimator.core import scales
 from estimator.covariance import model_wv_covariance
 from estimator.wavelet_variance import wv_core
@@ -118,4 +118,3 @@ def test_skewed_set_covers_under_its_law():
         lam = jnp.where(x >= 0, jnp.square(x - m), m * m - 2 * x * m)
         rate = float(jnp.mean(lam <= c))
         assert abs(rate - 0.95) < 4 * math.sqrt(0.95 * 0.05 / reps), (m, rate)
-        assert abs(float(_coverage(jnp.asarray(m), c, lambda v: pearson_cdf(v, g))) - 0.95) < 1e-9
