@@ -53,7 +53,7 @@ from .core import COV_FLOOR, floor_cov, lane_chunk, map_in_chunks, masked_wv, sc
 from .covariance import model_wv_covariance, model_wv_covariances
 from .gmwm import GMWMFit, finish_fit, fit_core, pilot_start, solve_submodels, whitening
 from .layout import Layout, layout_of
-from .trend import trend_covariance
+from .trend import trend_covariance, trend_kernels
 from .wavelet_variance import tuning_of, wv_core, wv_from_nu
 
 BOOTSTRAP_METHODS = ("normal", "percentile", "basic")
@@ -251,8 +251,10 @@ def model_covariance(layout: Layout, u, mask, nu_hat, n: int, eff: float) -> Flo
     return _non_gaussian_and_floor(layout, u, mask, model_wv_covariance(spectrum, n, levels, eff), nu_hat, n, eff)
 
 
-def _non_gaussian_and_floor(layout: Layout, u, mask, cov, nu_hat, n: int, eff: float):
-    """The Gaussian covariance ``cov`` plus QN's fourth-cumulant term and the floor (see :func:`model_covariance`)."""
+def _non_gaussian_and_floor(layout: Layout, u, mask, cov, nu_hat, n: int, eff: float, trend_kern=None):
+    """The Gaussian covariance ``cov`` plus QN's fourth-cumulant term and the floor (see :func:`model_covariance`).
+    ``trend_kern``: the sub-model's :func:`estimator.trend.trend_kernel` when already computed (for
+    many sub-models at once, :func:`model_covariances`); by default it is computed here."""
     comps = layout.components(u)
 
     def spectrum(f):
@@ -266,26 +268,42 @@ def _non_gaussian_and_floor(layout: Layout, u, mask, cov, nu_hat, n: int, eff: f
                 nu_c = m * c.theoretical_wv(tau)
                 cov = cov + c.wv_fourth_cumulant * jnp.outer(nu_c, nu_c) / jnp.maximum(n_coef[:, None], n_coef[None, :])
         for m, c in zip(mask, comps, strict=True):  # a linear trend's cross term with the stochastic part
-            if c.linear_trend:
+            if c.linear_trend and trend_kern is None:
                 cov = cov + trend_covariance(m * c.theoretical_wv(tau), spectrum, n)
+            elif c.linear_trend:  # the same term, sqrt(nu_i^DR nu_j^DR) trend_kernel_ij
+                root = jnp.sqrt(m * c.theoretical_wv(tau))
+                cov = cov + jnp.outer(root, root) * trend_kern
     return floor_cov(cov, nu_hat)
 
 
-def model_covariances(layout: Layout, us, masks, nu_hat, n: int, eff: float) -> Float[Array, "C J J"]:
+def model_covariances(layout: Layout, us, masks, nu_hat, n: int, eff: float, trend_rows=None) -> Float[Array, "C J J"]:
     """:func:`model_covariance` of C sub-models (``us`` C x p, ``masks`` C x K) at once: the spectral
     integrals of all C in one pass over the frequencies (:func:`estimator.covariance.model_wv_covariances`),
-    equal to C calls up to rounding. A chain-aware or scale-range layout takes C calls."""
+    and, with a linear trend (DR) in the layout, the trend's kernels of all C in one more pass
+    (:func:`estimator.trend.trend_kernels`), equal to C calls up to rounding. ``trend_rows`` (static,
+    optional): the rows whose sub-model may hold the DR; the others' trend term is zero (their DR
+    mask is 0) and is not computed (``select`` knows it from each candidate's kinds). A chain-aware
+    or scale-range layout takes C calls."""
     if layout.chain is not None or layout.first_level != 1:
         return jax.lax.map(lambda a: model_covariance(layout, a[0], a[1], nu_hat, n, eff), (us, masks))
 
-    def spectra(f):
-        def one(u, mask):
-            return sum(m * c.difference_spectrum(f) for m, c in zip(mask, layout.components(u), strict=True))
+    def spectra_of(us_, masks_):
+        def spectra(f):
+            def one(u, mask):
+                return sum(m * c.difference_spectrum(f) for m, c in zip(mask, layout.components(u), strict=True))
 
-        return jax.vmap(one)(us, masks)
+            return jax.vmap(one)(us_, masks_)
 
-    gauss = model_wv_covariances(spectra, n, nu_hat.shape[0], eff)
-    return jax.vmap(lambda u, m, c: _non_gaussian_and_floor(layout, u, m, c, nu_hat, n, eff))(us, masks, gauss)
+        return spectra
+
+    levels = nu_hat.shape[0]
+    gauss = model_wv_covariances(spectra_of(us, masks), n, levels, eff)
+    kern = jnp.zeros_like(gauss)
+    if eff == 1.0 and any(cls.linear_trend for cls in layout.classes):
+        rows = jnp.arange(us.shape[0]) if trend_rows is None else jnp.asarray(trend_rows, dtype=jnp.int32)
+        if rows.shape[0]:
+            kern = kern.at[rows].set(trend_kernels(spectra_of(us[rows], masks[rows]), n, levels))
+    return jax.vmap(lambda u, m, c, k: _non_gaussian_and_floor(layout, u, m, c, nu_hat, n, eff, k))(us, masks, gauss, kern)
 
 
 def pinv_columns(a: Float[Array, "J p"], rcond: float = 1e-10) -> Float[Array, "p J"]:

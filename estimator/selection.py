@@ -283,8 +283,15 @@ def pick_fits(layout: Layout, u_all, obj_all, nu_hat, tau, whiten, eq, counts):
 def candidates_core(u_all, obj_all, nu_hat, tau, whiten, freq, layout, eq, counts, n, eff, level):
     u_c, obj_c, mask_c = pick_fits(layout, u_all, obj_all, nu_hat, tau, whiten, jnp.asarray(eq), jnp.asarray(counts))
     full = jnp.ones(layout.n_components)
-    # the union's covariance and every candidate's own, all in one pass over the frequencies
-    covs = model_covariances(layout, jnp.vstack([u_c, u_all[-1:]]), jnp.vstack([mask_c, full[None, :]]), nu_hat, n, eff)
+    # the union's covariance and every candidate's own, all in one pass over the frequencies; the
+    # trend term (a J x (N + 1) kernel) only for the candidates with a DR, and the union (last row)
+    trend = tuple(
+        i
+        for i, cnt in enumerate(counts)
+        if any(c and PROCESSES[k].linear_trend for k, c in zip(PROCESSES, cnt, strict=True))
+    )
+    us, masks = jnp.vstack([u_c, u_all[-1:]]), jnp.vstack([mask_c, full[None, :]])
+    covs = model_covariances(layout, us, masks, nu_hat, n, eff, trend_rows=trend + (len(counts),))
     cov_union = covs[-1]
     omega = whiten.T @ whiten
 

@@ -37,6 +37,7 @@ the WV of WN+DR and RW+DR series (``tests/estimator/test_trend.py``).
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -71,3 +72,39 @@ def trend_covariance(nu_trend: Float[Array, " J"], difference_spectrum, n: int) 
     """The trend's cross term ``sqrt(nu_i^DR nu_j^DR) trend_kernel_ij`` of ``Cov(nu_hat)``."""
     root = jnp.sqrt(nu_trend)
     return jnp.outer(root, root) * trend_kernel(difference_spectrum, n, nu_trend.shape[0])
+
+
+def trend_kernels(difference_spectra, n: int, levels: int, chunk: int = 2**13) -> Float[Array, "C J J"]:
+    """:func:`trend_kernel` of ``C`` models at once, shape (C, J, J): ``difference_spectra(f)`` gives the
+    C difference spectra at the frequencies ``f``, shape (C, len(f)).
+
+    The same sum on the same ``N + 1`` frequencies ``k / (2N)``, ordered for speed (as
+    :func:`estimator.covariance.model_wv_covariances`): the kernels ``K_j`` do not depend on the model,
+    so the J (J + 1) / 2 products ``K_i K_j`` of a chunk of frequencies are formed once for all C models
+    and contracted with the C weighted spectra in one matrix product, instead of C products
+    ``(K diag(w_c)) K^T`` of a J x (N + 1) kernel (which at N = 1e6 for ``select``'s 64 sub-models was
+    about 5e10 flops and a 10 GB temporary, most of a warm ``select``). Equal to C calls of
+    :func:`trend_kernel` up to rounding (the terms are summed in another order)."""
+    tau = 2 ** jnp.arange(1, levels + 1, dtype=jnp.int64)
+    m, big_m = tau // 2, n - tau + 1
+    n2 = 2 * n
+    n_chunks = -(-(n + 1) // chunk)
+    k = jnp.arange(n_chunks * chunk, dtype=jnp.int64).reshape(n_chunks, chunk)
+    iu, ju = jnp.triu_indices(levels)
+
+    # the kernels of all chunks first (n_chunks x J x chunk, 150 MB at N = 1e6): formed inside the
+    # scan's body, next to their products, they took 2.5x longer (measured at N = 2^16)
+    kerns = jax.vmap(lambda k_c: jnp.square(_dirichlet(m, k_c, n2)) * _dirichlet(big_m, k_c, n2))(k)
+
+    def body(acc, xs):
+        k_c, kern = xs
+        ends = jnp.where((k_c == 0) | (k_c == n), 1.0, 2.0)
+        weight = jnp.where(k_c <= n, ends * difference_spectra(k_c / n2) / n2, 0.0)  # C x chunk
+        return acc + (kern[iu] * kern[ju]) @ weight.T, None
+
+    n_models = difference_spectra(jnp.zeros(1)).shape[0]
+    acc, _ = jax.lax.scan(body, jnp.zeros((iu.shape[0], n_models)), (k, kerns))
+    upper = jnp.zeros((n_models, levels, levels)).at[:, iu, ju].set(acc.T)
+    cov_d = upper + jnp.swapaxes(upper, 1, 2) - upper * jnp.eye(levels)
+    scale = (scales(levels) * big_m.astype(jnp.float64))[:, None]
+    return 4.0 * cov_d / (scale * scale.T)

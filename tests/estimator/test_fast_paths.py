@@ -82,9 +82,12 @@ def test_covariances_of_many_models_equal_one_at_a_time(n):
     )
     many = jax.jit(lambda a, m: model_covariances(layout, a, m, nu_hat, n, 1.0))(us, masks)
     one_at_a_time = jax.jit(lambda a, m: model_covariance(layout, a, m, nu_hat, n, 1.0))
+    # the trend term computed only where the DR may be (rows 0 and 3; rows 1, 2 and 4 have no DR)
+    rows = jax.jit(lambda a, m: model_covariances(layout, a, m, nu_hat, n, 1.0, trend_rows=(0, 3)))(us, masks)
     for i in range(us.shape[0]):
         one = one_at_a_time(us[i], masks[i])
         assert jnp.allclose(many[i], one, rtol=1e-10, atol=0.0), i
+        assert jnp.allclose(rows[i], one, rtol=1e-10, atol=0.0), i
 
 
 def test_bootstrap_refits_with_shared_integrals_equal_the_core():

@@ -80,3 +80,26 @@ def test_wv_covariance_with_trend_matches_monte_carlo():
     assert jnp.all(jnp.abs(ratio - 1.0) < 0.18), ratio
     stationary = model_covariance(layout, u, jnp.asarray([1.0, 0.0]), jnp.mean(nu, 0), n, 1.0)
     assert jnp.diagonal(stationary)[-1] < 0.05 * mc[-1]  # what the trend term mends
+
+
+@pytest.mark.parametrize("n", [2**10, 3001])
+def test_kernels_of_many_models_equal_one_at_a_time(n):
+    """trend_kernels (the kernel products shared by all models, chunked over the frequencies, the
+    last chunk padded) against trend_kernel per model: equal up to the rounding of a reordered sum."""
+    from estimator.trend import trend_kernels
+
+    models = [
+        NoiseModel.from_continuous("WN+DR", [{"sqrt_q": 1e-2}, {"omega": 1e-3}], 100.0),
+        NoiseModel.from_continuous("QN+GM+RW", [{"Q": 1e-2}, {"sqrt_q": 1e-2, "tau": 0.05}, {"sqrt_q": 1e-3}], 100.0),
+        NoiseModel.from_continuous("GM", [{"sqrt_q": 1e-3, "tau": 2.0}], 100.0),
+    ]
+    levels = 8
+
+    def spectra(f):
+        return jnp.stack([m.difference_spectrum(f) for m in models])
+
+    got = trend_kernels(spectra, n, levels, chunk=128)
+    for i, m in enumerate(models):
+        want = trend_kernel(m.difference_spectrum, n, levels)
+        scale = float(jnp.max(jnp.abs(want)))
+        assert jnp.allclose(got[i], want, rtol=1e-12, atol=1e-13 * scale), i
