@@ -59,21 +59,28 @@ def model_wv_covariances(difference_spectra, n: int, levels: int, eff: float = 1
     tau = scales(levels)
     iu, ju = jnp.triu_indices(levels)
 
-    def body(acc, k_c):
-        valid = k_c <= k_max
-        f_c = k_c / n_grid
-        sf2 = jnp.square(jnp.sin(jnp.pi * f_c))
+    def kernels(k_c):
+        sf2 = jnp.square(jnp.sin(jnp.pi * (k_c / n_grid)))
         rows, sn2 = [], sf2
         for _ in range(levels):  # sin^2(pi f m), m = 2^(j-1), by doubling (as integrate_kernels)
             rows.append(sn2)
             sn2 = 4.0 * sn2 * (1.0 - sn2)
-        kern = jnp.square(jnp.stack(rows, axis=1) / sf2[:, None]) / (tau[None, :] ** 2)  # [chunk, J]
+        return jnp.square(jnp.stack(rows, axis=1) / sf2[:, None]) / (tau[None, :] ** 2)  # [chunk, J]
+
+    # the kernels of all chunks first ([n_chunks, chunk, J], 76 MB at N = 1e6): formed inside the
+    # scan's body, next to their products, the same values took 1.4x longer (64 models at N = 2^18)
+    kerns = jax.vmap(kernels)(k)
+
+    def body(acc, xs):
+        k_c, kern = xs
+        valid = k_c <= k_max
+        f_c = k_c / n_grid
         pairs = kern[:, iu] * kern[:, ju]  # [chunk, J (J + 1) / 2]
         s = jnp.where(valid[None, :], difference_spectra(f_c), 0.0)  # [C, chunk]
         return acc + pairs.T @ jnp.square(s).T, None
 
     n_models = difference_spectra(jnp.zeros(1)).shape[0]
-    acc, _ = jax.lax.scan(body, jnp.zeros((iu.shape[0], n_models)), k)
+    acc, _ = jax.lax.scan(body, jnp.zeros((iu.shape[0], n_models)), (k, kerns))
     upper = jnp.zeros((n_models, levels, levels)).at[:, iu, ju].set(acc.T)
     c_mat = 2.0 * (upper + jnp.swapaxes(upper, 1, 2) - upper * jnp.eye(levels)) / n_grid
     g0 = jnp.square(tau)[None, :] / 16.0 * difference_spectra(jnp.zeros(1))[:, :1]  # [C, J]: the f = 0 ordinate
