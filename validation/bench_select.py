@@ -19,11 +19,13 @@ import platform
 import time
 
 import jax
+import jax.numpy as jnp
 
-from estimator.gmwm import fit
-from estimator.selection import default_candidates, select, union_of
+from estimator.gmwm import fit, fit_core
+from estimator.layout import layout_of
+from estimator.selection import candidates_core, default_candidates, equivalent_masks, select, union_of
 from estimator.wavelet_variance import wavelet_variance
-from sim.imu_models import NoiseModel
+from sim.imu_models import PROCESSES, NoiseModel
 from validation.files import emit
 
 TRUTH = ("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-4, "tau": 30.0}, {"sqrt_q": 1e-4}], 100.0)
@@ -64,6 +66,15 @@ def main(argv=None) -> str:
             f"LM steps of the full model {int(res.num_steps)}, converged {bool(res.converged)}",
         )
     )
+    # select's second stage (its progress bar's "criteria of 63 candidates"): every candidate's covariance of
+    # nu_hat (Gaussian part, QN's cumulant, the DR's trend term) in one pass, its p-value, optimism and intervals
+    layout = layout_of(union_of(cands))
+    eq = equivalent_masks(union_of(cands), cands)
+    counts = tuple(tuple(float(c.count(k)) for k in PROCESSES) for c in cands)
+    core, whiten, _ = fit_core(wv.nu2, wv.scales, layout, "diag", 4, 64, 1e-8, wv.n, wv.eff)
+    args_c = (core.u, core.objective, wv.nu2, wv.scales, whiten, jnp.asarray(freq), layout, eq, counts, wv.n, wv.eff, 0.95)
+    c_c, c_w, _ = timed(lambda: candidates_core(*args_c), args.repeat)
+    rows.append((f"criteria of the {len(cands)} candidates (select's second stage)", c_c, c_w, ""))
     s_c, s_w, sel = timed(lambda: select(x, freq), args.repeat)
     rows.append((f"select, {len(cands)} candidates (WV included)", s_c, s_w, f"chosen {sel.best}"))
     dev = jax.devices()[0]
