@@ -323,17 +323,25 @@ def _autocorr_np(h: tuple[float, ...]) -> list[float]:
 # fits
 
 
+def check_scales_syntax(scales: str) -> None:
+    """Raise the one-line error of :func:`parse_scales` for a ``"JMIN:JMAX"`` that is not two integers
+    (either may be empty); the range itself is checked once the WV's levels are known."""
+    parts = scales.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        [int(part) for part in parts if part.strip()]
+    except ValueError:
+        raise ValueError(f"scales must be JMIN:JMAX (levels, e.g. 3:18), got {scales!r}") from None
+
+
 def parse_scales(scales, n_levels: int) -> tuple[int, int]:
     """``(jmin, jmax)`` from ``"JMIN:JMAX"`` or a pair, checked against the ``n_levels`` available."""
     if isinstance(scales, str):
+        check_scales_syntax(scales)
         parts = scales.split(":")
-        try:
-            if len(parts) != 2:
-                raise ValueError
-            jmin = int(parts[0]) if parts[0].strip() else 1
-            jmax = int(parts[1]) if parts[1].strip() else n_levels
-        except ValueError:
-            raise ValueError(f"scales must be JMIN:JMAX (levels, e.g. 3:18), got {scales!r}") from None
+        jmin = int(parts[0]) if parts[0].strip() else 1
+        jmax = int(parts[1]) if parts[1].strip() else n_levels
     else:
         jmin, jmax = scales
     if not (isinstance(jmin, int) and isinstance(jmax, int) and 1 <= jmin <= jmax <= n_levels):

@@ -35,7 +35,7 @@ def checked_chain(args: argparse.Namespace, bootstrap: str | None, instead: str,
     replicates has no chain)."""
     if args.chain is None and args.scales is None:
         return None
-    from estimator.chain import as_operator, load_chain, parse_scales
+    from estimator.chain import as_operator, check_scales_syntax, load_chain
 
     if n_files > 1:
         raise ValueError(
@@ -45,7 +45,7 @@ def checked_chain(args: argparse.Namespace, bootstrap: str | None, instead: str,
     if bootstrap is not None:
         raise ValueError(f"{bootstrap} is not available with --chain or --scales (use {instead})")
     if args.scales is not None:
-        parse_scales(args.scales, 10**6)  # the syntax now; the levels once the file's length is known
+        check_scales_syntax(args.scales)  # the syntax now; the range once the file's length is known
     if args.chain is None:
         return None
     return as_operator(load_chain(args.chain, args.column), args.freq)
