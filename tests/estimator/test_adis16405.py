@@ -9,6 +9,7 @@ DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "adis164
 pytestmark = pytest.mark.skipif(not DATA.exists(), reason=f"{DATA} is absent")
 
 
+@pytest.mark.slow  # 25-70 s on 2 cores (suite time): run with pytest -m slow
 def test_gyro_fit_with_quantization_noise_is_finite_and_converged():
     from estimator.gmwm import fit
     from faces.io import read_column

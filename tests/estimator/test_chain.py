@@ -137,7 +137,8 @@ def _simulate(model: NoiseModel, chain: Chain, n: int, keys, lsb: bool = False):
 
 @pytest.mark.parametrize(
     "chain",
-    [CHAINS[0], pytest.param(CHAINS[1], marks=pytest.mark.slow), pytest.param(CHAINS[2], marks=pytest.mark.slow)],
+    # boxcar in the suite (about 10 s on 2 cores); Bartlett (47 s) and Butterworth are slow studies
+    [pytest.param(CHAINS[0], marks=pytest.mark.slow), CHAINS[1], pytest.param(CHAINS[2], marks=pytest.mark.slow)],
     ids=lambda c: c.filter,
 )
 def test_monte_carlo_within_three_se(chain):

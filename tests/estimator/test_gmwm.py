@@ -73,6 +73,7 @@ def gm_series():
     return xs[0], freq
 
 
+@pytest.mark.slow  # 25-70 s on 2 cores (suite time): run with pytest -m slow
 def test_order_of_terms_and_repeated_runs_give_the_same_fit(gm_series):
     x, freq = gm_series
     a = fit(x, "WN+GM+RW", freq)
@@ -178,6 +179,7 @@ def test_bad_arguments_are_named(kwargs, match):
         fit(jnp.ones(64) + jnp.arange(64) % 3, args.pop("model"), args.pop("freq"), **args)
 
 
+@pytest.mark.slow  # 25-70 s on 2 cores (suite time): run with pytest -m slow
 def test_objective_is_calibrated_under_the_true_model():
     """With the full weighting the objective is ~ chi-square(J - p): over R = 200 replications its
     mean is within 4 standard errors of J - p (SE = sqrt(2 (J - p) / R), the chi-square spread),

@@ -3,6 +3,7 @@ the robust one near the truth; on clean data both agree within the robust estima
 
 import jax
 import jax.numpy as jnp
+import pytest
 
 from estimator.gmwm import fit_many
 from sim.imu_models import NoiseModel
@@ -17,6 +18,7 @@ def _series(reps=4, n=2**14):
     return jax.vmap(lambda k: model.simulate(k, n))(keys), model
 
 
+@pytest.mark.slow  # 25-70 s on 2 cores (suite time): run with pytest -m slow
 def test_robust_fit_resists_outliers():
     xs, model = _series()
     sigma = float(jnp.sqrt(model.components[0].sigma2))

@@ -104,6 +104,7 @@ def wn_rw_batch():
     return model, xs, fit_many(xs, spec, freq)
 
 
+@pytest.mark.slow  # 25-70 s on 2 cores (suite time): run with pytest -m slow
 def test_asymptotic_intervals_are_calibrated(wn_rw_batch):
     """Over R = 200 fits of WN+RW at N = 2^12: the mean delta-method se of each log KF parameter
     matches the Monte Carlo sd of the estimates within 4 SE of a sample sd (SE ~ sd / sqrt(2R) = 5%),
@@ -121,6 +122,7 @@ def test_asymptotic_intervals_are_calibrated(wn_rw_batch):
     assert bool(jnp.all(ci.kf_low > 0)) and bool(jnp.all(ci.est_low > 0))
 
 
+@pytest.mark.slow  # 25-70 s on 2 cores (suite time): run with pytest -m slow
 def test_boundary_component_has_one_sided_interval():
     """A component at its boundary gets the one-sided [0, upper] of its amplitude (issue 17;
     estimator/boundary.py), the others one around their estimate, above zero."""
@@ -143,6 +145,7 @@ def test_phi_interval_stays_inside_the_unit_interval():
     assert 0 < float(ci.est_low[0]) < 0.999 < float(ci.est_high[0]) < 1
 
 
+@pytest.mark.slow  # 25-70 s on 2 cores (suite time): run with pytest -m slow
 def test_bootstrap_agrees_with_the_delta_method_and_is_reproducible(wn_rw_batch):
     """B = 40 bootstrap refits of one WN+RW fit: the bootstrap sd of each log KF parameter is the
     delta-method se within 4 SE of a sample sd from B draws (4 / sqrt(2B) = 45%); the same key gives

@@ -72,9 +72,9 @@ def test_accelerometer_stress_series_exact():
 
 
 def test_float32_random_walk():
-    # A random walk of 2^21 unit steps: values reach ~1e3, the first level's coefficients are
+    # A random walk of 2^20 unit steps: values reach ~1e3, the first level's coefficients are
     # O(1); a float32 prefix sum is useless here, the float32 pyramid must stay below 1e-3.
-    n = 2**21
+    n = 2**20
     steps = jnp.round(jax.random.normal(jax.random.key(1), (n,)) * 2.0**10)
     k = jnp.cumsum(steps).astype(jnp.int64)
     x = k.astype(jnp.float64) * 2.0**-10

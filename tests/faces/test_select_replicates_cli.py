@@ -42,6 +42,7 @@ def test_select_replicates_json_and_text(tmp_path, capsys):
     assert "agreement test: joint p-value" in text and str(files[1]) in text
 
 
+@pytest.mark.slow  # 25-70 s on 2 cores (suite time): run with pytest -m slow
 def test_identical_copies_keep_the_single_optimism():
     """R copies of one series: the stacked objective is R times the single one and, by the algebra of
     the block-diagonal stack (H and the cross term R times, V and Omega R blocks), the optimism
