@@ -263,17 +263,28 @@ def gm_chain_wv(beta_dt, s0, op: ChainOperator, levels: list[int]) -> Array:
     kk = jnp.arange(k0 + 1)
     gam = s0 * jnp.sum(r[None, :] * jnp.exp(-b2 * jnp.abs(kk[:, None] * d + n[None, :])), axis=1)
     rho2 = jnp.exp(-b2 * d)
-    n_tail = 4 * k0 + 8
     m = 2.0 ** (jnp.asarray(levels, jnp.float64) - 1.0)
     tau = 2.0 * m
     f_unit = tau * tau * ar1_haar_wv(jnp.exp(-b1 * d), -jnp.expm1(-2.0 * b1 * d), tau, b1 * d)
-    v1 = c * f_unit + _haar_weights(m[:, None], ks[None, :]) @ delta
+    return jnp.where(direct, _direct_sum(m, gam, rho2, k0), _closed_form(m, c, f_unit, ks, delta)) / (tau * tau)
+
+
+def _closed_form(m, c, f_unit, ks, delta):
+    """``tau^2`` times the WV of :func:`gm_chain_wv`'s closed form: ``c f_unit`` plus the Haar-weighted
+    boundary corrections ``delta`` at the lags ``ks`` (real or complex decay)."""
+    return c * f_unit + _haar_weights(m[:, None], ks[None, :]) @ delta
+
+
+def _direct_sum(m, gam, rho2, k0: int):
+    """``tau^2`` times the WV of :func:`gm_chain_wv`'s direct sum: the Haar-weighted output
+    autocovariances ``gam`` at lags ``0..k0 - 1`` plus the geometric tail ``gam[k0] rho2^i``
+    (``4 k0 + 8`` terms; real or complex decay)."""
+    kk = jnp.arange(k0 + 1)
     w_direct = jnp.where(kk == 0, 1.0, 2.0) * _haar_weights(m[:, None], kk[None, :])
     w_direct = jnp.where(kk < k0, w_direct, 0.0)
-    i = jnp.arange(n_tail)
+    i = jnp.arange(4 * k0 + 8)
     w_tail = jnp.where(k0 + i == 0, 1.0, 2.0) * _haar_weights(m[:, None], (k0 + i)[None, :])
-    v2 = w_direct @ gam + gam[k0] * (w_tail @ rho2**i)
-    return jnp.where(direct, v2, v1) / (tau * tau)
+    return w_direct @ gam + gam[k0] * (w_tail @ rho2**i)
 
 
 def os_chain_wv(beta_dt, omega, s0, op: ChainOperator, levels: list[int]) -> Array:
@@ -301,17 +312,11 @@ def os_chain_wv(beta_dt, omega, s0, op: ChainOperator, levels: list[int]) -> Arr
     kk = jnp.arange(k0 + 1)
     gam = jnp.sum(r[None, :] * jnp.exp(-b2 * jnp.abs(kk[:, None] * d + n[None, :])), axis=1)
     rho2 = jnp.exp(-b2 * d)
-    n_tail = 4 * k0 + 8
     m = 2.0 ** (jnp.asarray(levels, jnp.float64) - 1.0)
     tau = 2.0 * m
     f_unit = tau * tau * unit_haar(jnp.exp(-b1 * d), tau)
-    v1 = c * f_unit + _haar_weights(m[:, None], ks[None, :]) @ delta
-    w_direct = jnp.where(kk == 0, 1.0, 2.0) * _haar_weights(m[:, None], kk[None, :])
-    w_direct = jnp.where(kk < k0, w_direct, 0.0)
-    i = jnp.arange(n_tail)
-    w_tail = jnp.where(k0 + i == 0, 1.0, 2.0) * _haar_weights(m[:, None], (k0 + i)[None, :])
-    v2 = w_direct @ gam + gam[k0] * (w_tail @ rho2**i)
-    return jnp.real(amp * jnp.where(direct, v2, v1)) / (tau * tau)
+    v = jnp.where(direct, _direct_sum(m, gam, rho2, k0), _closed_form(m, c, f_unit, ks, delta))
+    return jnp.real(amp * v) / (tau * tau)
 
 
 def _autocorr_np(h: tuple[float, ...]) -> list[float]:
