@@ -90,6 +90,8 @@ CASES = (
     ("WN+DR", "WN+DR", [{"sqrt_q": 1e-3}, {"omega": 1e-6}], 2**18, U_DR),
     ("QN+WN+RW", "QN+WN+RW", [{"Q": 2e-3}, {"sqrt_q": 5e-4}, {"sqrt_q": 1e-4}], 2**18, U_QN),
     ("WN+GM+GM+RW", "WN+GM+GM+RW", [_H_WN, _H_GM1, _H_GM2, _H_RW], 2**20, U_HARNESS),
+    # the weak-RW WN+GM+RW at four times the length (its RW's CRLB rel. SD 15%, detectable at the hq price)
+    ("WN+GM+RW 2^20", "WN+GM+RW", [{"sqrt_q": 2e-3}, {"sqrt_q": 2e-3, "tau": 10.0}, {"sqrt_q": 2e-4}], 2**20, U_HARNESS),
 )
 
 
@@ -168,7 +170,10 @@ def _save(path, data):
     os.replace(tmp, path)
 
 
-def run(reps: int, names, cache: str) -> None:
+def run(reps: int, names, cache: str, block: int | None = None) -> None:
+    """Blocks of ``block`` replications (default :data:`BLOCK`) until each case has ``reps``; a case's
+    blocks must all have one size, as block i draws from ``fold_in(key, i)``."""
+    size = block or BLOCK
     data = _load(cache)
     for name, spec, kf, n, union in CASES:
         seed = zlib.crc32(name.encode()) % 100000  # a fixed seed per case, whatever the order of CASES
@@ -179,11 +184,13 @@ def run(reps: int, names, cache: str) -> None:
         counts = tuple(tuple(float(c.count(k)) for k in PROCESSES) for c in cands)
         entry = data.setdefault(name, {"blocks": []})
         u = union_u(spec, kf, union)
-        while BLOCK * len(entry["blocks"]) < reps:
+        if any(len(b["objective"]) != size for b in entry["blocks"]):
+            raise SystemExit(f"study_selection: {name} has blocks of another size than --block {size}")
+        while size * len(entry["blocks"]) < reps:
             i = len(entry["blocks"])
             t = time.perf_counter()
             key = jax.random.fold_in(jax.random.key(9100 + seed), i)
-            obj, opt, dis, tmax = jax.block_until_ready(selection_records(key, u, union, n, BLOCK, eq, counts))
+            obj, opt, dis, tmax = jax.block_until_ready(selection_records(key, u, union, n, size, eq, counts))
             dt = time.perf_counter() - t
             entry["blocks"].append(
                 {
@@ -196,7 +203,7 @@ def run(reps: int, names, cache: str) -> None:
             )
             entry["machine"] = machine()
             _save(cache, data)
-            print(f"{name}: block {i} ({BLOCK} reps) {dt:.1f} s", flush=True)
+            print(f"{name}: block {i} ({size} reps) {dt:.1f} s", flush=True)
 
 
 def case_crlb(spec, kf, n) -> tuple[float, str]:
@@ -430,12 +437,13 @@ def main(argv=None) -> None:
     ap.add_argument("--reps", type=int, default=100)
     ap.add_argument("--cases", default=None, help="comma-separated case names (default all)")
     ap.add_argument("--cache", default=CACHE)
+    ap.add_argument("--block", type=int, default=None, help=f"replications per compiled batch (default {BLOCK})")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
     if os.environ.get("GMWM_CACHE_DIR"):  # JAX's persistent compilation cache: a resumed run does not compile again
         jax.config.update("jax_compilation_cache_dir", os.environ["GMWM_CACHE_DIR"])
     if args.mode == "run":
-        run(args.reps, args.cases.split(",") if args.cases else None, args.cache)
+        run(args.reps, args.cases.split(",") if args.cases else None, args.cache, args.block)
     else:
         text = "\n".join(report(args.cache)) + "\n"
         if args.out:
