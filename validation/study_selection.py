@@ -215,32 +215,41 @@ def case_crlb(spec, kf, n) -> tuple[float, str]:
     return rel[j], names[j]
 
 
-def detection_power(spec, kf, n, c) -> tuple[float, str]:
-    """The smallest, over the truth's terms, approximate power of the oracle test that keeps a term: the
-    likelihood ratio with the CRLB's information, its non-centrality ``lambda = z^2`` with
-    ``z = 1 / SD(log a)`` for a variance-like amplitude ``a`` (WN, QN, GM ``sigma2``, RW ``gamma2``) and
-    ``2 / SD(log mu^2)`` for a drift (``mu`` enters the mean linearly), against the threshold ``c p_k``
-    (the price c per parameter of the term, p_k of them):
+def detectability(spec, kf, n, c) -> list[tuple[str, float, float]]:
+    """Per term of the truth ``(kind, z, power)``: the approximate power of the oracle test of the
+    term's presence, the likelihood ratio with the CRLB's information, against the price ``c`` per
+    parameter of the term (``p_k`` of them; the criterion keeps a term where the drop of its
+    objective exceeds ``c p_k``). Its non-centrality is ``lambda = z^2`` with ``z = 1 / SD(log a)`` for
+    a variance-like amplitude ``a`` (WN, QN, GM ``sigma2``, RW ``gamma2``) and ``2 / SD(log mu^2)`` for
+    a drift (``mu`` enters the mean linearly); ``SD`` is the CRLB's (the full model's information at the
+    truth, so the other terms' estimation is accounted for):
 
         power = Phi(z - sqrt(c p_k)) + Phi(-z - sqrt(c p_k)).
 
     An approximation, not a strict bound (asymptotic, linear in the amplitude's log, with the
     information at the truth; the harness's WN+GM+RW beat its 90% with 100%); it says which cases no
-    criterion at price c can be expected to get right 80% of the time: a term with a CRLB relative SD of 29% on its
-    ``sqrt_q`` (58% on its variance, z = 1.7) is estimable, but kept by an oracle at c = 5.05 in ~30%
-    of recordings."""
+    criterion at price c can be expected to get right 80% of the time: a term with a CRLB relative SD
+    of 29% on its ``sqrt_q`` (58% on its variance, z = 1.7) is estimable, but kept by an oracle at
+    c = 5.05 in ~30% of recordings. Power 80% needs ``z >= sqrt(c p_k) + 0.84``."""
     b = crlb(spec, FREQ, n, kf)
     lay = b.layout
     phi = lambda v: 0.5 * (1.0 + math.erf(v / math.sqrt(2.0)))  # noqa: E731
-    best = (2.0, "")
+    out = []
     for j, kind in enumerate(lay.kinds):
         a = int(lay.amplitude[j])
         z = (2.0 if kind == "DR" else 1.0) / math.sqrt(max(float(b.cov_u[a, a]), 1e-300))
         t = math.sqrt(c * PROCESSES[kind].n_params)
-        power = phi(z - t) + phi(-z - t)
-        if power < best[0]:
-            best = (power, kind)
-    return best
+        out.append((kind, z, phi(z - t) + phi(-z - t)))
+    return out
+
+
+def detection_power(spec, kf, n, c) -> tuple[float, str]:
+    """The smallest power of :func:`detectability` over the truth's terms, and which term."""
+    power, kind = 2.0, ""
+    for k, _, pw in detectability(spec, kf, n, c):
+        if pw < power:
+            power, kind = pw, k
+    return power, kind
 
 
 def _records(entry, n, bias=RW_DISGUISE_BIAS):
@@ -312,8 +321,24 @@ def report(cache: str) -> list[str]:
         "",
         "| case | N | candidates | CRLB: largest rel. SD | R | "
         + " | ".join(f"`{c}`" for c in CRITERIA_STUDIED)
-        + f" | `{d}` without the RW rule | `{d}` +- SE | CRLB oracle at the `{d}` price | 80% |",
-        "|---|---:|---|---:|---:|" + "---:|" * len(CRITERIA_STUDIED) + "---:|---:|---:|---|",
+        + f" | `{d}` without the RW rule | `{d}` +- SE | CRLB oracle at the `{d}` price | detectability per term at "
+        f"the `{d}` price (z) | 80% |",
+        "|---|---:|---|---:|---:|" + "---:|" * len(CRITERIA_STUDIED) + "---:|---:|---:|---|---|",
+    ]
+    detect = [
+        "",
+        "## Detectability: the CRLB's oracle test of each term's presence",
+        "",
+        "Per term of the truth, z = 1 / SD(log a), the CRLB's z of its variance-like amplitude a (WN, QN sigma2 or q2, "
+        "GM sigma2, RW gamma2; 2 / SD(log mu^2) for DR), with the full model's information at the truth; and the power "
+        "Phi(z - sqrt(c p_k)) + Phi(-z - sqrt(c p_k)) of the likelihood-ratio test that keeps the term where its "
+        "drop of the objective exceeds the criterion's price c per parameter times the term's p_k parameters "
+        "(`validation.study_selection.detectability`). A case whose weakest term has power below 80% cannot be "
+        "expected to reach the issue's 80% with that criterion, whatever the estimator (an approximation: "
+        "asymptotic, linear in log a; 80% needs z >= sqrt(c p_k) + 0.84, i.e. 3.1 for a one-parameter term at `hq`).",
+        "",
+        "| case | N | term | z | CRLB rel. SD of the KF amplitude | power at c = 2 (WIC) | power at `hq` | power at `bic` |",
+        "|---|---:|---|---:|---:|---:|---:|---:|",
     ]
     detail = []
     sens = [
@@ -354,6 +379,9 @@ def report(cache: str) -> list[str]:
         se = math.sqrt(share * (1 - share) / reps)
         off = tallies(entry, cands, n, levels, bias=0.0)[d][truth] / reps
         power, weakest = detection_power(spec, kf, n, price(d, n))
+        terms = detectability(spec, kf, n, price(d, n))
+        per_term = ", ".join(f"{k} {pw:.0%} (z {z:.1f})" for k, z, pw in terms)
+        detect += _detect_rows(name, spec, kf, n)
         verdict = "not identifiable (not counted)" if rel > 0.5 else ("met" if share >= 0.8 else "not met")
         if verdict == "not met" and power < 0.8:
             verdict = "not met: below the CRLB's detection limit"
@@ -361,7 +389,7 @@ def report(cache: str) -> list[str]:
             f"| {name} | 2^{int(math.log2(n))} | sub-models of {'+'.join(union)} ({len(cands)}) | {rel:.1%} ({which}) | "
             f"{reps} | "
             + " | ".join(f"{tally[c][truth] / reps:.0%}" for c in CRITERIA_STUDIED)
-            + f" | {off:.0%} | {share:.0%} +- {se:.1%} | {power:.0%} ({weakest}) | {verdict} |"
+            + f" | {off:.0%} | {share:.0%} +- {se:.1%} | {power:.0%} ({weakest}) | {per_term} | {verdict} |"
         )
         shown = [i for i, _ in enumerate(names) if any(tally[c][i] for c in CRITERIA_STUDIED)]
         detail += [
@@ -380,7 +408,25 @@ def report(cache: str) -> list[str]:
             + " |"
         )
     head = ["", "## Confusion tables (how many replications chose each candidate; the truth in bold)"]
-    return lines + sens + bias + null_table(data) + head + detail
+    return lines + detect + sens + bias + null_table(data) + head + detail
+
+
+def _detect_rows(name, spec, kf, n) -> list[str]:
+    """The rows of the detectability table for one case: per term, z, the CRLB relative SD of its
+    amplitude KF parameter (``sqrt_q``, QN's ``Q``, DR's ``omega``) and the power at three prices."""
+    b = crlb(spec, FREQ, n, kf)
+    rel = [float(v) for v in b.kf_rel_sd]
+    keys = [(j, p) for j, t in enumerate(b.table()) for p in t]
+    pw = {c: detectability(spec, kf, n, price(c, n)) for c in ("asymptotic", "hq", "bic")}
+    rows = []
+    for j, (kind, z, _) in enumerate(pw["hq"]):
+        amp = next(r for (i, p), r in zip(keys, rel, strict=True) if i == j and p != "tau")
+        rows.append(
+            f"| {name} | 2^{int(math.log2(n))} | {kind} | {z:.1f} | {amp:.1%} | "
+            + " | ".join(f"{pw[c][j][2]:.0%}" for c in ("asymptotic", "hq", "bic"))
+            + " |"
+        )
+    return rows
 
 
 def null_table(data) -> list[str]:
