@@ -335,7 +335,10 @@ def report(cache: str) -> list[str]:
         "drop of the objective exceeds the criterion's price c per parameter times the term's p_k parameters "
         "(`validation.study_selection.detectability`). A case whose weakest term has power below 80% cannot be "
         "expected to reach the issue's 80% with that criterion, whatever the estimator (an approximation: "
-        "asymptotic, linear in log a; 80% needs z >= sqrt(c p_k) + 0.84, i.e. 3.1 for a one-parameter term at `hq`).",
+        "asymptotic, linear in log a; 80% needs z >= sqrt(c p_k) + 0.84, i.e. 3.1 for a one-parameter term at `hq`). "
+        "In the main table, \"all kept\" is the product of the terms' powers, the chance that every true term is kept "
+        "if the tests were independent (two weak terms of 88% and 83% leave 73%); it ignores the spurious terms a "
+        "criterion may add; like the powers it is an approximation, not a bound.",
         "",
         "| case | N | term | z | CRLB rel. SD of the KF amplitude | power at c = 2 (WIC) | power at `hq` | power at `bic` |",
         "|---|---:|---|---:|---:|---:|---:|---:|",
@@ -381,6 +384,7 @@ def report(cache: str) -> list[str]:
         power, weakest = detection_power(spec, kf, n, price(d, n))
         terms = detectability(spec, kf, n, price(d, n))
         per_term = ", ".join(f"{k} {pw:.0%} (z {z:.1f})" for k, z, pw in terms)
+        per_term += f"; all kept: {math.prod(pw for _, _, pw in terms):.0%}"  # as if the tests were independent
         detect += _detect_rows(name, spec, kf, n)
         verdict = "not identifiable (not counted)" if rel > 0.5 else ("met" if share >= 0.8 else "not met")
         if verdict == "not met" and power < 0.8:
