@@ -125,7 +125,8 @@ def main(argv=None) -> int:
     ap.add_argument("--data", default=None, help="run 1's csv.gz (default ../shared/data/adis16405/adis16405_run1.csv.gz)")
     ap.add_argument("--channels", default=",".join(CHANNELS))
     ap.add_argument("--chain-grade", default="adis16405-run1", help="the chain-aware grade of the gyros ('' for none)")
-    ap.add_argument("--json-dir", default="results/adis16405_select")
+    ap.add_argument("--modes", default="plain,chain", help="which selections: plain (default candidates), chain")
+    ap.add_argument("--json-dir", default="/tmp/adis16405_select", help="per-selection JSON objects (resumable)")
     ap.add_argument("--out", default=None, help="write the markdown section here")
     args = ap.parse_args(argv)
     path = Path(args.data) if args.data else data_path()
@@ -133,6 +134,8 @@ def main(argv=None) -> int:
     bad = [c for c in chans if c not in CHANNELS]
     if bad:
         ap.error(f"unknown channel(s) {bad}; expected some of {CHANNELS}")
+    if not set(args.modes.split(",")) <= {"plain", "chain"}:
+        ap.error(f"--modes must be a comma-separated subset of plain,chain, got {args.modes!r}")
     if not path.exists():
         print(f"adis16405_select: skipped, {path} is absent (the real data are not part of the repository)")
         return 0
@@ -146,7 +149,7 @@ def main(argv=None) -> int:
     run = None
     results: dict[str, dict[str, dict]] = {}
     for ch in chans:
-        modes = ["plain"] + (["chain"] if ch.startswith("gyro") and args.chain_grade else [])
+        modes = [m for m in args.modes.split(",") if m == "plain" or (ch.startswith("gyro") and args.chain_grade)]
         for mode in modes:
             out = Path(args.json_dir) / f"{ch}_{mode}.json"
             if out.exists():
