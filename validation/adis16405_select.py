@@ -128,6 +128,7 @@ def main(argv=None) -> int:
     ap.add_argument("--modes", default="plain,chain", help="which selections: plain (default candidates), chain")
     ap.add_argument("--json-dir", default="/tmp/adis16405_select", help="per-selection JSON objects (resumable)")
     ap.add_argument("--out", default=None, help="write the markdown section here")
+    ap.add_argument("--report-only", action="store_true", help="only the selections already in --json-dir")
     args = ap.parse_args(argv)
     path = Path(args.data) if args.data else data_path()
     chans = [c for c in args.channels.split(",") if c]
@@ -136,7 +137,7 @@ def main(argv=None) -> int:
         ap.error(f"unknown channel(s) {bad}; expected some of {CHANNELS}")
     if not set(args.modes.split(",")) <= {"plain", "chain"}:
         ap.error(f"--modes must be a comma-separated subset of plain,chain, got {args.modes!r}")
-    if not path.exists():
+    if not path.exists() and not args.report_only:
         print(f"adis16405_select: skipped, {path} is absent (the real data are not part of the repository)")
         return 0
     if os.environ.get("GMWM_CACHE_DIR"):
@@ -154,6 +155,8 @@ def main(argv=None) -> int:
             out = Path(args.json_dir) / f"{ch}_{mode}.json"
             if out.exists():
                 d = json.loads(out.read_text())
+            elif args.report_only:
+                continue
             else:
                 run = run or read_run(path)
                 d = run_one(run[ch], mode, ch, args.chain_grade)
