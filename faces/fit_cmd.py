@@ -118,6 +118,10 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.freq > 0 or args.freq == float("inf"):
         raise ValueError(f"--freq must be a finite frequency > 0 Hz, got {args.freq!r}")
+    from faces import oneshot
+
+    if oneshot.plain(args):  # the plain fit: from its stored executable without importing JAX when there is one
+        return oneshot.run_plain(args)
     from sim.imu_models import parse_model
 
     parse_model(args.model)  # a bad model string fails before the file is read

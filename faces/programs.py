@@ -70,6 +70,13 @@ def _code_fingerprint() -> str:
     return h.hexdigest()
 
 
+def code_fingerprint() -> str:
+    """The SHA-256 of the code a program is traced from (every ``.py`` file of ``estimator``, ``sim``,
+    ``faces``) and of the library versions (jax, jaxlib, equinox, optimistix, lineax); see the module
+    docstring."""
+    return _code_fingerprint()
+
+
 @functools.cache
 def _machine_fingerprint() -> str:
     import platform
