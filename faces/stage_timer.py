@@ -71,25 +71,36 @@ def time_stages(args: list[str]) -> None:
     def mark(name):
         marks.append((name, time.perf_counter(), time.process_time()))
 
+    import importlib.util
+
     import numpy  # noqa: F401  (each import is a timed stage)
 
     mark("import numpy")
-    import jax  # noqa: F401
+    # A tree with faces/oneshot.py serves a warm plain fit without JAX: import only what it imports
+    # (its warm path marks its own stages through faces.oneshot.MARK).
+    oneshot = importlib.util.find_spec("faces.oneshot") is not None
+    if not oneshot:
+        import jax  # noqa: F401
 
-    mark("import jax (ml_dtypes, jaxlib)")
-    import estimator  # noqa: F401
+        mark("import jax (ml_dtypes, jaxlib)")
+        import estimator  # noqa: F401
+        import sim.imu_models  # noqa: F401
     import faces.cli
     import faces.fit_cmd  # noqa: F401
     import faces.progress
-    import sim.imu_models  # noqa: F401
 
-    mark("import estimator, faces (equinox, ...)")
+    mark("import faces" if oneshot else "import estimator, faces (equinox, ...)")
     step = faces.progress.Stages.step
 
     def patched(self, what):
         mark(what.split(" ")[0])
         if what.startswith("fitting"):
-            _split_fit_stage(mark)  # from here on only: the stages before keep their own marks
+            if oneshot:
+                import faces.oneshot
+
+                faces.oneshot.MARK = mark
+            else:
+                _split_fit_stage(mark)  # from here on only: the stages before keep their own marks
         step(self, what)
 
     faces.progress.Stages.step = patched
@@ -109,6 +120,7 @@ def time_stages(args: list[str]) -> None:
                 "scipy.linalg": "scipy.linalg" in sys.modules,
                 "tqdm": "tqdm" in sys.modules,
                 "ml_dtypes": __import__("ml_dtypes").__version__,
+                "jax": "jax" in sys.modules,
             }
         )
     )

@@ -71,6 +71,7 @@ STAGE_NAMES = {
     "import numpy": "Python start-up and numpy",
     "import jax (ml_dtypes, jaxlib)": "import jax (ml_dtypes, jaxlib)",
     "import estimator, faces (equinox, ...)": "import estimator, faces (equinox, ...)",
+    "import faces": "import faces (a tree with faces/oneshot.py: no jax)",
     "reading": "CLI parser, checks",
     "fitting": "CSV parsing (numpy array)",
     "output": "fit: trace, lower, run (the rest of the fit)",  # faces/stage_timer.py's FIT_REST
@@ -97,7 +98,7 @@ def stage_run(file: Path, cache: Path, tree: Path, extra_path: str = "") -> dict
     for (_, t0, c0), (name, t1, c1) in zip(marks[:-1], marks[1:], strict=True):
         label = STAGE_NAMES.get(name, name)
         wall[label], cpu[label] = wall.get(label, 0.0) + t1 - t0, cpu.get(label, 0.0) + c1 - c0  # a stage may recur
-    return {"wall": wall, "cpu": cpu} | {k: res[k] for k in ("scipy.linalg", "tqdm", "ml_dtypes")}
+    return {"wall": wall, "cpu": cpu} | {k: res.get(k) for k in ("scipy.linalg", "tqdm", "ml_dtypes", "jax")}
 
 
 def before_tree(spec: str, tmp: Path, name: str = "before") -> Path:
@@ -217,7 +218,7 @@ def main(argv=None) -> str:
     for name in names:
         w = [stages[k]["wall"].get(name, float("nan")) for k in variants]
         c = [stages[k]["cpu"].get(name, float("nan")) for k in variants]
-        lines.append(f"| {name} | " + " | ".join(f"{v:.3f}" for v in w + c) + " |")
+        lines.append(f"| {name} | " + " | ".join(f"{v:.3f}" if v == v else "-" for v in w + c) + " |")
     tot_w = [sum(stages[k]["wall"].values()) for k in variants]
     tot_c = [sum(v for v in stages[k]["cpu"].values() if v == v) for k in variants]
     lines.append("| total | " + " | ".join(f"{v:.3f}" for v in tot_w + tot_c) + " |")
@@ -226,6 +227,7 @@ def main(argv=None) -> str:
         "Imported by the process: "
         + "; ".join(
             f"{k}: scipy.linalg {'yes' if stages[k]['scipy.linalg'] else 'no'}, tqdm {'yes' if stages[k]['tqdm'] else 'no'}"
+            + ("" if stages[k]["jax"] is None else f", jax {'yes' if stages[k]['jax'] else 'no'}")
             for k in variants
         )
         + ".",
