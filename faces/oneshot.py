@@ -443,8 +443,40 @@ def _store(path, compiled, captured, treedef, result, outs, obj, args, values) -
     options = [o for exe, o in captured.options if exe is xla]
     if len(options) != 1:
         return
-    skeleton = treedef.unflatten(list(range(treedef.num_leaves)))
-    fit_s, kf_s, rho_s = skeleton
+    meta = output_meta(treedef, result)
+    if meta is None:
+        return
+    again = notes(object_from_outputs(meta, outs, str(args.file), args.column), args.freq, meta["rho1"], outs, len(values))
+    if dumps(again) != dumps(obj):
+        return
+    data = captured.serialized(xla)
+    if data is None or path.with_suffix(".failed").exists():
+        return
+    entry = {
+        "format": FORMAT,
+        "executable": data,
+        "options": options[0],
+        "outputs": [(tuple(o.shape), str(o.dtype)) for o in outs],
+        "meta": meta,
+    }
+    from sim.files import open_atomic
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open_atomic(path, "wb") as fh:
+        fh.write(pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL))
+    marker = _model_file(args.model)
+    if not marker.exists():
+        from sim.imu_models import parse_model
+
+        with open_atomic(marker, "w") as fh:
+            fh.write(str(len(parse_model(args.model))))
+
+
+def output_meta(treedef, result) -> dict | None:
+    """Where each number of the JSON object is among the leaves of ``(fit, fit.kf(), lag_one)``
+    (``treedef`` their tree), and the object's static values (from ``result``, the fit itself);
+    None when the tree is not the shape this module knows."""
+    fit_s, kf_s, rho_s = treedef.unflatten(list(range(treedef.num_leaves)))
     meta = {
         "model": "+".join(result.kinds),
         "n": result.wv.n,
@@ -469,32 +501,8 @@ def _store(path, compiled, captured, treedef, result, outs, obj, args, values) -
             for comp, comp_s, table in zip(result.model.components, fit_s.model.components, kf_s, strict=True)
         ],
     }
-    for v in (meta["n"], meta["levels"], meta["dof"]):
-        if not isinstance(v, int):
-            return
-    if not all(isinstance(i, int) for i in (meta["freq"], meta["objective"], meta["p_value"], meta["at_boundary"])):
-        return
-    again = notes(object_from_outputs(meta, outs, str(args.file), args.column), args.freq, rho_s, outs, len(values))
-    if dumps(again) != dumps(obj):
-        return
-    data = captured.serialized(xla)
-    if data is None or path.with_suffix(".failed").exists():
-        return
-    entry = {
-        "format": FORMAT,
-        "executable": data,
-        "options": options[0],
-        "outputs": [(tuple(o.shape), str(o.dtype)) for o in outs],
-        "meta": meta,
-    }
-    from sim.files import open_atomic
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open_atomic(path, "wb") as fh:
-        fh.write(pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL))
-    marker = _model_file(args.model)
-    if not marker.exists():
-        from sim.imu_models import parse_model
-
-        with open_atomic(marker, "w") as fh:
-            fh.write(str(len(parse_model(args.model))))
+    static = (meta["n"], meta["levels"], meta["dof"])
+    leaves = (meta["freq"], meta["objective"], meta["p_value"], meta["at_boundary"], meta["converged"], meta["num_steps"])
+    if not all(isinstance(v, int) for v in static + leaves):
+        return None
+    return meta
