@@ -99,4 +99,4 @@ def test_warm_one_shot_fit_runs_only_its_stored_program(tmp_path):
         outs.append(proc)
     assert outs[0].stdout == outs[1].stdout
     compiled = [ln.split()[1] for ln in outs[1].stderr.splitlines() if ln.startswith("Compiling ")]
-    assert compiled == ["jit(call_exported)"], compiled
+    assert compiled == [], compiled  # faces.oneshot: the stored executable runs through jaxlib, nothing is traced
