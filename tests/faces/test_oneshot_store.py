@@ -125,7 +125,8 @@ def test_warm_process_without_jax_prints_the_same_bytes(tmp_path):
     argv = ["fit", str(f), "--column", "gyro", "--freq", "100", "--model", "WN+RW", "--json"]
     values = read_column(f, "gyro")  # the old code path: csv module, a list, the estimator's fit
     r = fit(jnp.asarray(values), "WN+RW", 100.0, robust=False, eff=0.6, weighting="diag", levels=None)
-    old = honest_notes(r.to_dict() | {"file": str(f), "column": "gyro"}, 100.0, float(lag_one_core(x)), len(values))
+    rho1 = float(lag_one_core(jnp.asarray(values)))
+    old = honest_notes(r.to_dict() | {"file": str(f), "column": "gyro"}, 100.0, rho1, len(values))
     expected = dumps(old) + "\n"
     assert "notes" in old
     cache = tmp_path / "cache"
