@@ -6,7 +6,7 @@
 Whole command: ``gmwm fit FILE --column gyro_x --freq 100 --model WN+RW --json`` on a seeded
 WN+RW recording of N rows (columns time, gyro_x, gyro_y, written here as CSV), run as a
 subprocess (``python -m faces.cli``) with this tree and with the tree *before* (``--before``, default
-``e66c87a``: a git ref, extracted with ``git archive`` into a temporary folder, or a folder), and,
+``4e93791``: a git ref, extracted with ``git archive`` into a temporary folder, or a folder), and,
 with ``--ml-dtypes DIR``, the after tree once more with another ml_dtypes first on its path (the
 effect of the pyproject pin ``ml_dtypes<0.7`` on a machine where 0.7.0 is still installed).
 Wall time and CPU time (user + sys of the child, from ``getrusage``) are the medians of
@@ -39,7 +39,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-BEFORE_REF = "e66c87a"  # the tree before this round of issue 18 (82c5f6f: before its first round)
+BEFORE_REF = "4e93791"  # the tree before faces/oneshot.py (e66c87a: before the program store; 82c5f6f: before issue 18)
 COMMAND = ["fit", "{file}", "--column", "gyro_x", "--freq", "100", "--model", "WN+RW", "--json"]
 R_CPU, R_WALL = 4.9, 4.9
 

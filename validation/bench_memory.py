@@ -4,7 +4,7 @@
 
 Runs ``gmwm wv FILE --column gyro_x --json`` and ``gmwm fit FILE --column gyro_x --freq 100
 --model WN+RW --json`` as subprocesses on a seeded N-row CSV (columns time, gyro_x, gyro_y, as
-in :mod:`validation.bench_cli`), each with the tree before (``--before``, default ``e66c87a``, as
+in :mod:`validation.bench_cli`), each with the tree before (``--before``, default ``4e93791``, as
 bench_cli) and with this tree, and reads each child's peak RSS
 (``ru_maxrss`` from ``os.wait4``, the same figure as ``/usr/bin/time -v``). The aim (issue 18):
 at most 1.5 GB at N = 1e7. The figure per 1e6 samples is the peak divided by N / 1e6 (it
