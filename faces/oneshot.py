@@ -369,8 +369,16 @@ def _run_traced(args, values, options: dict, with_rho: bool, path: Path | None):
         return obj, result
     preload_lapack()
     x, f = jax.device_put(values), jax.device_put(np.float64(args.freq))
-    with _compile_options() as captured:
+    captured = _compile_options()
+    try:
+        captured.__enter__()
+    except Exception:  # another JAX without these internals: compile, run and store nothing
+        path, captured = None, None
+    try:
         compiled = jax.jit(flat).lower(x, f).compile()
+    finally:
+        if captured is not None:
+            captured.__exit__(None, None, None)
     outs = compiled(x, f)
     result, kf, rho1 = trees[-1].unflatten(outs)
     kf = [{k: float(v) for k, v in row.items()} for row in kf]
@@ -380,6 +388,8 @@ def _run_traced(args, values, options: dict, with_rho: bool, path: Path | None):
     rho1 = None if rho1 is None else float(rho1)
     obj = honest_notes(fit_object(result, str(args.file), args.column, kf=kf), args.freq, rho1, len(values))
     if not finite:
+        return obj, result
+    if path is None:
         return obj, result
     try:
         _store(path, compiled, captured, trees[-1], result, [np.asarray(o) for o in outs], obj, args, values)
