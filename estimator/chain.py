@@ -433,10 +433,17 @@ def lag_one_core(x) -> Array:
     return jnp.sum(r[1:] * r[:-1]) / jnp.sum(r * r)
 
 
-def output_filter_note(rho1: float, n: int) -> str | None:
-    """A sentence when the lag-one autocorrelation is far from what white-plus-slow noise gives."""
+def output_filter_note(rho1: float, n: int, chained: bool = False) -> str | None:
+    """A sentence when the lag-one autocorrelation is far from what white-plus-slow noise gives;
+    ``chained``: the fit (or every candidate of a selection) already went through a declared chain,
+    so the sentence says so instead of advising ``--chain``."""
     se = 1.0 / math.sqrt(max(n, 1))
     if abs(rho1) > max(0.05, 5 * se):
+        if chained:
+            return (
+                f"the lag-one autocorrelation of the detrended data is {rho1:.3f}: "
+                "the fit takes the declared chain into account"
+            )
         return (
             f"the lag-one autocorrelation of the detrended data is {rho1:.3f} (none is expected of white noise): "
             "this points to an output filter (averaging longer than the output interval); fit with --chain, "
@@ -497,12 +504,7 @@ def honest_notes(obj: dict, freq: float, rho1: float | None, n: int) -> dict:
                 "(or from an output filter's smoothing of WN)"
             )
     if rho1 is not None:
-        note = output_filter_note(rho1, n)
-        if note and "chain" in obj:
-            note = (
-                f"the lag-one autocorrelation of the detrended data is {rho1:.3f}: "
-                "the fit takes the declared chain into account"
-            )
+        note = output_filter_note(rho1, n, chained="chain" in obj)
         if note or "chain" in obj:
             obj["lag_one"] = rho1
         if note:

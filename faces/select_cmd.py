@@ -133,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
         obj["chain"] = chain.describe() | {"spec": str(args.chain)}
     from estimator.chain import lag_one, output_filter_note
 
-    note = output_filter_note(lag_one(values), len(values)) if len(values) >= 64 else None
+    note = output_filter_note(lag_one(values), len(values), chained=chain is not None) if len(values) >= 64 else None
     if note:
         obj["notes"] = [note]
     if args.criterion == "bootstrap":
