@@ -17,6 +17,7 @@ so nothing but the new columns can change.
 
 from __future__ import annotations
 
+import argparse
 import csv
 import sys
 from pathlib import Path
@@ -154,16 +155,46 @@ def write_restated(name: str) -> str:
     return text
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line (``PROG: error: ...``, exit code 2), as the house's
+    commands give them; ``--help`` prints the usage as usual."""
+
+    def error(self, message: str):
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def shipped_results() -> list[str]:
+    """The studies with results to read: ``results/studies/NAME/summary.csv`` exists."""
+    return sorted(p.name for p in RESULTS.iterdir() if (p / "summary.csv").is_file())
+
+
+def parser() -> argparse.ArgumentParser:
+    p = _OneLineParser(prog="python -m validation.crlb_tables", description=__doc__.splitlines()[0])
+    p.add_argument(
+        "names",
+        nargs="*",
+        metavar="NAME",
+        help=f"studies under results/studies with a summary.csv (default all: {', '.join(shipped_results())})",
+    )
+    p.add_argument(
+        "--summary",
+        action="store_true",
+        help="restate summary.csv and summary.md with the CRLB columns (from replications.csv) instead of writing crlb.md",
+    )
+    return p
+
+
 def main(argv: list[str] | None = None) -> int:
-    argv = list(argv if argv is not None else sys.argv[1:])
-    summary = "--summary" in argv
-    argv = [a for a in argv if a != "--summary"]
-    names = argv or sorted(p.name for p in RESULTS.iterdir() if p.is_dir())
-    for name in names:
-        if not (RESULTS / name / "summary.csv").is_file():
-            continue
-        text = write_restated(name) if summary else table(name)
-        if not summary:
+    p = parser()
+    args = p.parse_args(argv)
+    shipped = shipped_results()
+    for name in args.names:  # checked before any work: a misspelt name was skipped silently before
+        if name not in shipped:
+            p.error(f"unknown study {name!r}: expected one of {', '.join(shipped)} (results/studies/NAME/summary.csv)")
+    for name in args.names or shipped:
+        text = write_restated(name) if args.summary else table(name)
+        if not args.summary:
             write_atomic(RESULTS / name / "crlb.md", text)
         print(text)
     return 0
