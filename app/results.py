@@ -239,18 +239,26 @@ def chain_choices(folder=None) -> dict[str, str]:
     return out
 
 
-def resolve_chain(choice: str | None, column: str | None, freq: float, scales: str | None = None, ci=None):
+def resolve_chain(
+    choice: str | None, column: str | None, freq: float, scales: str | None = None, ci=None, n: int | None = None
+):
     """The checked chain operator (or None) and scale range of the app's fit, before any work:
     the same checks and messages as ``gmwm fit --chain --scales`` (a decimation that does not divide,
-    a channel without a chain, a malformed range, the bootstrap refused)."""
-    from estimator.chain import as_operator, load_chain, parse_scales
+    a channel without a chain, a malformed range, the bootstrap refused). The range is checked
+    against the WV's levels of ``n`` samples (``floor(log2 n) - 1``, the fit's default) when the
+    length is given, as the CLI does once the file is read; without ``n``, only its syntax
+    (:func:`estimator.chain.check_scales_syntax`)."""
+    from estimator.chain import as_operator, check_scales_syntax, load_chain, parse_scales
+    from estimator.wavelet_variance import check_levels
 
     scales = (scales or "").strip() or None
     chain = None
     if choice and choice != NO_CHAIN:
         chain = as_operator(load_chain(choice, column), freq)
     if scales is not None:
-        parse_scales(scales, 10**6)
+        check_scales_syntax(scales)
+        if n is not None:
+            parse_scales(scales, check_levels(int(n), None))
     if (chain is not None or scales is not None) and ci == "bootstrap":
         raise ValueError("bootstrap intervals are not available with a chain or a scale range: choose asymptotic")
     return chain, scales

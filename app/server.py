@@ -417,7 +417,9 @@ def server(input, output, session):
             B = int(input.B() or 100)
             if ci == "bootstrap" and B < 2:
                 raise ValueError("the bootstrap needs at least 2 replications")
-            chain, scales = results.resolve_chain(input.chain(), input.column(), float(freq), input.scales(), ci)
+            chain, scales = results.resolve_chain(
+                input.chain(), input.column(), float(freq), input.scales(), ci, n=len(vals)
+            )
             srcs, _ = sources()
             if len(srcs) > 1:
                 if chain is not None or scales:

@@ -38,5 +38,5 @@ def test_resolve_chain_gives_the_operator_of_the_channel():
 )
 def test_resolve_chain_bad_input_names_the_value(choice, column, freq, scales, ci, message):
     with pytest.raises(ValueError) as err:
-        results.resolve_chain(choice, column, freq, scales, ci)
+        results.resolve_chain(choice, column, freq, scales, ci, n=4096)
     assert message in str(err.value) and "\n" not in str(err.value)
