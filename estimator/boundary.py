@@ -155,14 +155,14 @@ def fc_amplitude_interval(z, variance, level: float = 0.95, skew=None) -> tuple[
     carries a larger SE, and the sets of small estimates were far too wide). Ends by bisection (``c``
     interpolated in :func:`fc_table`, its last value beyond); the upper end is ``inf`` where the set
     does not close within 40 SE (an amplitude known only to within a factor). ``z`` a scalar."""
-    grid, crit = fc_table(float(level))
     z = jnp.asarray(z, jnp.float64)
 
     def sd(a):
         return jnp.sqrt(jnp.maximum(variance(a), 1e-300))
 
     def critical(a, m):
-        if skew is None:
+        if skew is None:  # the Gaussian table, built only here: the classic estimator never reads it
+            grid, crit = fc_table(float(level))
             return jnp.interp(m, grid, crit)
         return skewed_critical(m, skew(a), float(level))
 
