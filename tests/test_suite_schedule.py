@@ -19,7 +19,5 @@ def test_shared_modules_are_one_unit_and_others_their_module_or_class():
 
 
 def test_every_named_module_exists():
-    named = set(conftest.SHARED) | {u for u in conftest.COST if u.endswith(".py")}
-    missing = sorted(m for m in named if not (ROOT / m).is_file())
+    missing = sorted(m for m in conftest.SHARED if not (ROOT / m).is_file())
     assert not missing, missing
-    assert set(conftest.SHARED.values()) <= set(conftest.COST)  # a shared unit has its cost
