@@ -49,6 +49,7 @@ from .wavelet_variance import (
 )
 
 WEIGHTINGS = ("diag", "full")
+LM_SOLVERS = ("optimistix", "fused", "fused_scan")
 STATIONARY_TOL = 1e-8
 """A fit counts as converged when a Gauss-Newton step would lower its objective by less than this
 (relative to 1 + objective), or when Levenberg-Marquardt met its own tolerance."""
@@ -168,22 +169,30 @@ def pilot_covariance(layout: Layout, nu_hat, tau, n: int, eff: float) -> Float[A
     return floor_cov(cov, nu_hat)  # finite weights also for a noiseless series (estimator.core.COV_FLOOR)
 
 
-@partial(jax.jit, static_argnames=("layout", "weighting", "n_starts", "max_steps", "rtol", "n", "eff"))
-def fit_core(nu_hat, tau, layout: Layout, weighting: str, n_starts: int, max_steps: int, rtol: float, n: int, eff: float):
+@partial(jax.jit, static_argnames=("layout", "weighting", "n_starts", "max_steps", "rtol", "n", "eff", "lm"))
+def fit_core(
+    nu_hat, tau, layout: Layout, weighting: str, n_starts: int, max_steps: int, rtol: float, n: int, eff: float,
+    lm: str = "optimistix",
+):
     """The estimator's compiled core: the pilot weighting (:func:`pilot_covariance`), grid + NNLS
     starts and Levenberg-Marquardt on every sub-model of ``layout`` in order of size (see the module
     docstring). Returns ``(core, whiten, cov)``: the fits of all sub-models (``core.u[-1]`` the full
     model's), ``W`` and ``V``. Traceable and vmappable over ``nu_hat``."""
     cov = pilot_covariance(layout, nu_hat, tau, n, eff)
     whiten = whitening(cov, weighting)
-    return solve_submodels(nu_hat, tau, whiten, layout, n_starts, max_steps, rtol), whiten, cov
+    return solve_submodels(nu_hat, tau, whiten, layout, n_starts, max_steps, rtol, lm=lm), whiten, cov
 
 
-def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_steps: int, rtol: float, grid_tau=None) -> _Core:
+def solve_submodels(
+    nu_hat, tau, whiten, layout: Layout, n_starts: int, max_steps: int, rtol: float, grid_tau=None, lm: str = "optimistix"
+) -> _Core:
     """Every sub-model fitted under a given whitening ``W`` (grid + NNLS starts, the nested
     sub-model starts, Levenberg-Marquardt; traceable). ``nu_hat`` and ``tau`` may stack several
     recordings' scales (:mod:`estimator.replicates`); ``grid_tau`` (default ``tau``) are the
-    distinct dyadic scales on which the GM grid is laid."""
+    distinct dyadic scales on which the GM grid is laid. ``lm``: the Levenberg-Marquardt
+    implementation, one of :data:`LM_SOLVERS` (``"fused"``: :mod:`estimator.lm`, the same steps in
+    a few fused kernels per step, for batches on an accelerator; ``"fused_scan"``: the same with a
+    fixed trip count of ``max_steps``, a terminated lane frozen)."""
     k = layout.n_components
     masks, lv_idx, lv_sub = _level_tables(k)
     owner = jnp.asarray(layout.owner)
@@ -203,6 +212,14 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
         return jnp.where(jnp.all(jnp.isfinite(r)), r @ r, jnp.inf)
 
     def solve(u0, mask):
+        if lm != "optimistix":
+            from .lm import least_squares
+
+            args = (layout, nu_hat, whiten, tau, mask, lower)
+            loop = "scan" if lm == "fused_scan" else "while"
+            v, done, steps = least_squares(_residual, u0, args, max_steps=max_steps, rtol=rtol, atol=rtol, loop=loop)
+            u = layout.clamp(jnp.maximum(v, lower))
+            return u, objective(u, mask), done, steps
         sol = optx.least_squares(
             _residual, solver, u0, args=(layout, nu_hat, whiten, tau, mask, lower), max_steps=max_steps, throw=False
         )
@@ -393,26 +410,30 @@ def _check_args(model, weighting, levels: int, n_starts: int) -> Layout:
 
 
 @eqx.filter_jit
-def _fit_wv(wv: WaveletVariance, layout: Layout, freq, weighting, n_starts, max_steps, rtol) -> GMWMFit:
-    core, whiten, cov = fit_core(wv.nu2, wv.scales, layout, weighting, n_starts, max_steps, rtol, wv.n, wv.eff)
+def _fit_wv(wv: WaveletVariance, layout: Layout, freq, weighting, n_starts, max_steps, rtol, lm="optimistix") -> GMWMFit:
+    core, whiten, cov = fit_core(wv.nu2, wv.scales, layout, weighting, n_starts, max_steps, rtol, wv.n, wv.eff, lm)
     return finish_fit(core, whiten, cov, wv, layout, freq, weighting)
 
 
-def _fit_series(x, layout, freq, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol) -> GMWMFit:
+def _fit_series(
+    x, layout, freq, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol, lm="optimistix"
+) -> GMWMFit:
     wv = assemble_wv(x, levels, robust, c, delivered, False, jnp.float64)
-    return _fit_wv(wv, layout, freq, weighting, n_starts, max_steps, rtol)
+    return _fit_wv(wv, layout, freq, weighting, n_starts, max_steps, rtol, lm)
 
 
 _fit_one = eqx.filter_jit(_fit_series)
 
 
 @eqx.filter_jit
-def _fit_batch(xs, layout, freq, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol, chunk: int):
+def _fit_batch(
+    xs, layout, freq, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol, chunk: int, lm="optimistix"
+):
     """``vmap(_fit_series)`` over the rows of ``xs``, in vmapped chunks of ``chunk`` series inside one
     ``lax.map`` (:func:`estimator.core.lane_chunk`: the whole batch on an accelerator)."""
 
     def one(x):
-        return _fit_series(x, layout, freq, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol)
+        return _fit_series(x, layout, freq, robust, c, delivered, weighting, levels, n_starts, max_steps, rtol, lm)
 
     return map_in_chunks(one, xs, chunk)
 
@@ -482,16 +503,21 @@ def fit_many(
     n_starts: int = 4,
     max_steps: int = 64,
     rtol: float = 1e-8,
+    lm: str = "optimistix",
 ) -> GMWMFit:
     """:func:`fit` for a batch of series of one length, shape (B, N), as one compiled, vmapped
     computation (on the CPU, vmapped chunks of :data:`estimator.core.CPU_LANE_CHUNK` series in a
     ``lax.map``: a whole-batch vmap waits at every Levenberg-Marquardt step for the batch's slowest
-    lane); every field of the result has a leading batch dimension."""
+    lane); every field of the result has a leading batch dimension. ``lm="fused"`` runs the
+    Levenberg-Marquardt steps of :mod:`estimator.lm` (the same optimum to the same tolerance; on a
+    GPU each step is a few fused kernels for the whole batch instead of dozens)."""
     xs = jnp.asarray(xs)
     if xs.ndim != 2:
         raise ValueError(f"fit_many expects a (batch, N) array of series, got shape {tuple(xs.shape)}")
     if not bool(jnp.all(jnp.isfinite(xs))):
         raise ValueError("the batch of series has non-finite values")
+    if lm not in LM_SOLVERS:
+        raise ValueError(f"lm must be one of {LM_SOLVERS}, got {lm!r}")
     f, layout, levels, c, delivered = _prepare(model, freq, xs.shape[1], levels, robust, eff, weighting, n_starts)
     return _fit_batch(
         xs.astype(jnp.float64),
@@ -506,4 +532,5 @@ def fit_many(
         max_steps,
         rtol,
         lane_chunk(xs.shape[0]),
+        lm,
     )
