@@ -27,6 +27,8 @@ from jaxtyping import Array, ArrayLike, Float, Int
 from .chi2 import chi2_ppf
 from .core import n_coef, scales
 from .robust import DEFAULT_EFF, biweight_constants, biweight_scale, biweight_tuning
+from .wv_blocked import MIN_N as BLOCKED_MIN_N
+from .wv_blocked import blocked_sums
 
 
 def default_levels(n: int) -> int:
@@ -124,6 +126,8 @@ def wv_core(x: Array, levels: int, robust: bool, c: Array, dtype) -> Array:
         def fn(w, valid, count):
             return biweight_scale(w, c, a, valid=valid, count=count)
     else:
+        if x.shape[0] >= BLOCKED_MIN_N:  # the same block sums, in cache-sized blocks (estimator.wv_blocked)
+            return blocked_sums(xc, levels) / n_coef(x.shape[0], levels) / scale2
 
         def fn(w, valid, count):
             return jnp.sum(jnp.where(valid, w * w, 0.0), dtype=jnp.float64) / count
