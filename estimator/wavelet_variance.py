@@ -115,8 +115,11 @@ def _pyramid_levels(xc: Array, levels: int, per_level):
     return out
 
 
-@partial(jax.jit, static_argnames=("levels", "robust", "dtype"))
-def wv_core(x: Array, levels: int, robust: bool, c: Array, dtype) -> Array:
+@partial(jax.jit, static_argnames=("levels", "robust", "dtype", "blocked"))
+def wv_core(x: Array, levels: int, robust: bool, c: Array, dtype, blocked: bool | None = None) -> Array:
+    """``nu2_j``, j = 1..levels. ``blocked``: the classic estimator's pyramid in cache-sized blocks
+    (:mod:`estimator.wv_blocked`; the same block sums, the squares added in another order); None:
+    from N = ``BLOCKED_MIN_N`` samples on."""
     x = x.astype(jnp.float64) if dtype == jnp.float64 else x
     xc = (x - jnp.mean(x, dtype=jnp.float64)).astype(dtype)
     scale2 = scales(levels) ** 2
@@ -126,7 +129,7 @@ def wv_core(x: Array, levels: int, robust: bool, c: Array, dtype) -> Array:
         def fn(w, valid, count):
             return biweight_scale(w, c, a, valid=valid, count=count)
     else:
-        if x.shape[0] >= BLOCKED_MIN_N:  # the same block sums, in cache-sized blocks (estimator.wv_blocked)
+        if x.shape[0] >= BLOCKED_MIN_N if blocked is None else blocked:
             return blocked_sums(xc, levels) / n_coef(x.shape[0], levels) / scale2
 
         def fn(w, valid, count):

@@ -18,8 +18,11 @@ import jax
 import jax.numpy as jnp
 
 from estimator import default_levels, wavelet_variance
+from estimator.wavelet_variance import BLOCKED_MIN_N, wv_core
 from validation.files import emit
 from validation.timing import best_warm_time, machine
+
+FULL = "ours, full-length pyramid (the estimator before estimator.wv_blocked)"
 
 
 def _timed(fn) -> float:
@@ -70,6 +73,9 @@ def main(argv=None) -> str:
         fns = {
             "ours, classic float64": lambda x=x: wavelet_variance(x).nu2,
             "ours, classic float32 path": lambda x=x: wavelet_variance(x, dtype=jnp.float32).nu2,
+            "ours, full-length pyramid (the estimator before estimator.wv_blocked)": lambda x=x, j=levels: wv_core(
+                x, j, False, jnp.inf, jnp.float64, blocked=False
+            ),
         }
         if args.baselines:
             from baselines.numpy_impl import haar_wv_prefix_list, oadev_octaves, stream_sum
@@ -81,9 +87,9 @@ def main(argv=None) -> str:
         med = interleaved(fns, args.repeat)
         rows = list(med.items())
         rows.insert(
-            2, ("ours, robust (biweight, eff 0.6)", best_warm_time(lambda x=x: wavelet_variance(x, robust=True).nu2, 1))
+            3, ("ours, robust (biweight, eff 0.6)", best_warm_time(lambda x=x: wavelet_variance(x, robust=True).nu2, 1))
         )
-        rows.insert(3, ("ours, classic + full covariance", best_warm_time(lambda x=x: wavelet_variance(x, cov=True).cov, 1)))
+        rows.insert(4, ("ours, classic + full covariance", best_warm_time(lambda x=x: wavelet_variance(x, cov=True).cov, 1)))
         if args.baselines:
             t = time.perf_counter()
             haar_wv_prefix_list(xh, levels)
@@ -96,9 +102,14 @@ def main(argv=None) -> str:
             line += f"AllanTools {t_at:.4g} s, i.e. ours is {t_at / t_cls:.2f}x faster (aim 5x); "
         line += (
             f"the streaming floor (the faster single read of x, {floor * 1e3:.1f} ms = {8 * n / floor / 1e9:.1f} GB/s) "
-            f"is {t_cls / floor:.1f}x below ours (aim: within 2x); ours makes about "
-            f"{6 * levels} passes over arrays of N float64 ({levels} levels; per level a dilated reduce-window, a "
-            "masked square written out, and the YNNPACK sum that reads it)."
+            f"is {t_cls / floor:.1f}x below ours (aim: within 2x). "
+            + (
+                f"Ours (N >= {BLOCKED_MIN_N:,}: estimator.wv_blocked) makes about 6 passes over main memory, the "
+                f"{levels} levels running in cache-sized blocks; the full-length pyramid (row above, "
+                f"{med[FULL] / t_cls:.2f}x ours) about {6 * levels}."
+                if n >= BLOCKED_MIN_N
+                else f"Ours makes about {6 * levels} passes over arrays of N float64 ({levels} levels)."
+            )
         )
         summary.append(line)
         if args.baselines and n == max(args.sizes):
@@ -107,15 +118,26 @@ def main(argv=None) -> str:
             f32 = [float(v) for v in wavelet_variance(x, dtype=jnp.float32).nu2]
             err_raw = [abs(r / e - 1) for r, e in zip(raw, ref, strict=True)]
             err_f32 = [abs(r / e - 1) for r, e in zip(f32, ref, strict=True)]
+            full = wv_core(x, levels, False, jnp.inf, jnp.float64, blocked=False)
+            err_blk = [abs(float(r) / float(e) - 1) for r, e in zip(wavelet_variance(x).nu2, full, strict=True)]
+            walk = jnp.cumsum(jax.random.normal(jax.random.key(1), (n,)))
+            walk_full = wv_core(walk, levels, False, jnp.inf, jnp.float64, blocked=False)
+            err_walk = jnp.abs(wavelet_variance(walk).nu2 / walk_full - 1)
             acc_lines += [
                 f"## Accuracy on the stress series (N = {n:,}: 9.81 + 1e-4 N(0,1))",
                 "",
-                "| level | raw float64 prefix sum, rel. error | float32 pyramid, rel. error |",
-                "|---:|---:|---:|",
+                "| level | raw float64 prefix sum, rel. error | float32 pyramid, rel. error | "
+                "ours against the full-length pyramid | same, unit-step random walk |",
+                "|---:|---:|---:|---:|---:|",
             ]
             for j in range(min(levels, 8)):
-                acc_lines.append(f"| {j + 1} | {err_raw[j]:.2e} | {err_f32[j]:.2e} |")
-            acc_lines.append(f"| max over all {levels} | {max(err_raw):.2e} | {max(err_f32):.2e} |")
+                acc_lines.append(
+                    f"| {j + 1} | {err_raw[j]:.2e} | {err_f32[j]:.2e} | {err_blk[j]:.2e} | {float(err_walk[j]):.2e} |"
+                )
+            acc_lines.append(
+                f"| max over all {levels} | {max(err_raw):.2e} | {max(err_f32):.2e} | {max(err_blk):.2e} | "
+                f"{float(jnp.max(err_walk)):.2e} |"
+            )
             acc_lines.append("")
             acc_lines.append(
                 "(reference: the float64 pyramid, exact to 1e-12 on the dyadic version of this "

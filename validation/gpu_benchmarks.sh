@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run on the device machine (see results/*_gpu.md for what they gave).
 #   bash validation/gpu_benchmarks.sh OUTDIR STEP [STEP ...]
-# STEP is one of: parts fit wv replications bootstrap backends devcpu. Each step has its own time limit
+# STEP is one of: parts fit lm wv replications bootstrap backends devcpu. Each step has its own time limit
 # and writes <step>.md into OUTDIR (and its console output into <step>.log, kept even when the step
 # times out), so one slow step does not cost the figures of the others.
 # Wheels: carry .whl (see ../shared/tools/device-wheels.sh); they are installed into .pysite.
@@ -26,6 +26,7 @@ for s in "$@"; do
   case $s in
     parts) step parts 150 python3 -m validation.bench_fit_parts --batch 1000 --out "$out/parts.md" ;;
     fit) step fit 300 python3 -m validation.bench_fit --batch 1000 --repeat 2 --out "$out/fit.md" ;;
+    lm) step lm 300 python3 -m validation.bench_fit_many_lm --out "$out/lm.md" ;;
     wv) step wv 200 python3 -m validation.bench_wv --sizes 10000000 100000000 --repeat 5 --no-baselines --out "$out/wv.md" ;;
     replications) step replications 200 python3 -m validation.bench_replications --batch 256 --batches 2 --out "$out/replications.md" ;;
     bootstrap) step bootstrap 240 python3 -m validation.bench_bootstrap --out "$out/bootstrap.md" ;;
