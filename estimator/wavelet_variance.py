@@ -27,6 +27,8 @@ from jaxtyping import Array, ArrayLike, Float, Int
 from .chi2 import chi2_ppf
 from .core import n_coef, scales
 from .robust import DEFAULT_EFF, biweight_constants, biweight_scale, biweight_tuning
+from .wv_blocked import MIN_N as BLOCKED_MIN_N
+from .wv_blocked import blocked_sums
 
 
 def default_levels(n: int) -> int:
@@ -113,8 +115,11 @@ def _pyramid_levels(xc: Array, levels: int, per_level):
     return out
 
 
-@partial(jax.jit, static_argnames=("levels", "robust", "dtype"))
-def wv_core(x: Array, levels: int, robust: bool, c: Array, dtype) -> Array:
+@partial(jax.jit, static_argnames=("levels", "robust", "dtype", "blocked"))
+def wv_core(x: Array, levels: int, robust: bool, c: Array, dtype, blocked: bool | None = None) -> Array:
+    """``nu2_j``, j = 1..levels. ``blocked``: the classic estimator's pyramid in cache-sized blocks
+    (:mod:`estimator.wv_blocked`; the same block sums, the squares added in another order); None:
+    from N = ``BLOCKED_MIN_N`` samples on."""
     x = x.astype(jnp.float64) if dtype == jnp.float64 else x
     xc = (x - jnp.mean(x, dtype=jnp.float64)).astype(dtype)
     scale2 = scales(levels) ** 2
@@ -124,6 +129,8 @@ def wv_core(x: Array, levels: int, robust: bool, c: Array, dtype) -> Array:
         def fn(w, valid, count):
             return biweight_scale(w, c, a, valid=valid, count=count)
     else:
+        if x.shape[0] >= BLOCKED_MIN_N if blocked is None else blocked:
+            return blocked_sums(xc, levels) / n_coef(x.shape[0], levels) / scale2
 
         def fn(w, valid, count):
             return jnp.sum(jnp.where(valid, w * w, 0.0), dtype=jnp.float64) / count
