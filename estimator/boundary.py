@@ -190,7 +190,19 @@ def fc_amplitude_interval(z, variance, level: float = 0.95, skew=None) -> tuple[
 
 
 def amplitude_intervals(
-    layout: Layout, u, mask, nu_hat, tau, whiten, cov, cov_at, weighting: str, level: float, n: int | None = None, eff=1.0
+    layout: Layout,
+    u,
+    mask,
+    nu_hat,
+    tau,
+    whiten,
+    cov,
+    cov_at,
+    weighting: str,
+    level: float,
+    n: int | None = None,
+    eff=1.0,
+    at_boundary=None,
 ):
     """``(z_a, se_a, lo_a, hi_a)`` per component: the unconstrained (linearised) estimate of each
     amplitude on its linear scale, its GMWM sandwich standard error at the fit, and its
@@ -201,9 +213,15 @@ def amplitude_intervals(
     amplitude: three evaluations of ``cov_at(u)`` give it exactly) and with the weighting that the
     estimator's pilot would take under ``a``, ``W(a) = whitening(V(a))``: with the fit's own weighting
     kept, a hypothesis far from the fit is judged by an estimator tuned to another truth, and the sets
-    of a weak random walk never closed."""
-    from .gmwm import whitening  # function-level imports: gmwm and inference import this module's users
-    from .inference import pinv_columns
+    of a weak random walk never closed.
+
+    ``at_boundary`` (optional, per component): when given, the Feldman-Cousins intervals are computed
+    only if some component needs one (:func:`boundary_bounds`: at its boundary, or ``x <
+    FC_SIGNIFICANCE``), under ``lax.cond``; otherwise ``lo_a = 0``, ``hi_a = inf`` (unused). The values
+    that are used do not change. The 3K covariance evaluations of the hypotheses are most of the
+    cost of an interval (with a drift at N = 2^19, 7 trend kernels of J x (N + 1)), and a typical
+    fit needs none."""
+    from .inference import pinv_columns  # function-level import: inference imports this module
 
     amp = jnp.asarray(layout.amplitude)
     jac = jax.jacfwd(lambda v: masked_wv(layout, v, tau, mask))(u)
@@ -219,6 +237,27 @@ def amplitude_intervals(
     step = a_pinv @ (whiten @ (nu_hat - masked_wv(layout, u, tau, mask)))
     z = jnp.exp(layout.clamp(u)[amp]) + step[amp]
     span = jnp.maximum(z, 0.0) + 4.0 * se
+    if at_boundary is None:
+        lo, hi = _fc_intervals(layout, u, mask, jac, amp, z, se, span, a_pinv, whiten, cov_at, weighting, level, n, eff)
+    else:
+        need = jnp.any((at_boundary | (z / jnp.where(se > 0, se, 1.0) < FC_SIGNIFICANCE)) & (se > 0))
+        lo, hi = jax.lax.cond(
+            need,
+            lambda: _fc_intervals(layout, u, mask, jac, amp, z, se, span, a_pinv, whiten, cov_at, weighting, level, n, eff),
+            lambda: (jnp.zeros_like(z), jnp.full_like(z, jnp.inf)),
+        )
+    return z, se, lo, hi
+
+
+def _fc_intervals(layout, u, mask, jac, amp, z, se, span, a_pinv, whiten, cov_at, weighting, level, n, eff):
+    """The Feldman-Cousins interval of every amplitude (the body of :func:`amplitude_intervals`)."""
+    from .gmwm import whitening
+    from .inference import pinv_columns
+
+    def variances(w, c):
+        a_pinv = pinv_columns(w @ jac)
+        return jnp.diagonal(a_pinv @ (w @ c @ w.T) @ a_pinv.T)[amp], a_pinv
+
     lo, hi = [], []
     for k in range(layout.n_components):
         v0, v1, v2 = (cov_at(u.at[amp[k]].set(jnp.log(t * span[k]))) for t in (0.0, 1.0, 2.0))
@@ -235,7 +274,7 @@ def amplitude_intervals(
         lk, hk = fc_amplitude_interval(z[k], variance, level, skew)
         lo.append(lk)
         hi.append(hk)
-    return z, se, jnp.stack(lo), jnp.stack(hi)
+    return jnp.stack(lo), jnp.stack(hi)
 
 
 def _skewness(layout: Layout, u, mask, k: int, contrast, n: int, cov_poly):

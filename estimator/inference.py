@@ -384,7 +384,9 @@ def boundary_aware(
     """The delta-method intervals ``l -/+ z se``, with the amplitude of a component at (or within
     ``FC_SIGNIFICANCE`` standard errors of) its boundary given its Feldman-Cousins interval
     (:mod:`estimator.boundary`): ``[0, upper]`` at the boundary, the hull of both above it."""
-    z_a, se_a, lo_a, hi_a = amplitude_intervals(layout, u, mask, nu_hat, tau, whiten, cov, cov_at, weighting, level, n, eff)
+    z_a, se_a, lo_a, hi_a = amplitude_intervals(
+        layout, u, mask, nu_hat, tau, whiten, cov, cov_at, weighting, level, n, eff, at_boundary=at_boundary
+    )
     use_e, use_k, flo_e, fhi_e, flo_k, fhi_k, hull_e, hull_k, zero_e, zero_k = boundary_bounds(
         layout, u, at_boundary, z_a, se_a, lo_a, hi_a, freq
     )
@@ -425,12 +427,28 @@ def asymptotic_intervals(res: GMWMFit, level: float = 0.95, layout: Layout | Non
     # the boundary intervals evaluate the WV covariance 3K + 1 times per fit, the trend term holds a
     # J x (N/2) kernel: a batch runs in vmapped chunks (lax.map), so that memory stays bounded
     freq = jnp.broadcast_to(res.freq, res.objective.shape)
-    chunk = 1 if any(cls.linear_trend for cls in layout.classes) else INTERVAL_CHUNK
-    return jax.lax.map(lambda a: _asymptotic_core(*a, **static), (*args[:5], freq), batch_size=chunk)
+    chunk = TREND_INTERVAL_CHUNK if any(cls.linear_trend for cls in layout.classes) else INTERVAL_CHUNK
+    return _batch_intervals(*args[:5], freq, chunk=chunk, **static)
+
+
+@partial(jax.jit, static_argnames=("layout", "weighting", "n", "eff", "level", "chunk"))
+def _batch_intervals(u, nu_hat, tau, pilot_cov, at_boundary, freq, layout, weighting, n, eff, level, chunk):
+    """:func:`_asymptotic_core` over a batch of fits, in vmapped chunks of ``chunk`` (one ``lax.map``).
+    Compiled once per layout, length and chunk: the ``lax.map`` of a fresh closure, outside a jit,
+    was traced and compiled anew at every call (a blocked coverage study paid it once per block: two
+    calls on the same drift batch at N = 2^19 took the same 112 s on the loaded 2-core CPU)."""
+    static = dict(layout=layout, weighting=weighting, n=n, eff=eff, level=level)
+    args = (u, nu_hat, tau, pilot_cov, at_boundary, freq)
+    return jax.lax.map(lambda a: _asymptotic_core(*a, **static), args, batch_size=chunk)
 
 
 INTERVAL_CHUNK = 16
-"""Fits per vmapped chunk of :func:`asymptotic_intervals` on a batch (one at a time with a drift)."""
+"""Fits per vmapped chunk of :func:`asymptotic_intervals` on a batch."""
+TREND_INTERVAL_CHUNK = None
+"""With a drift (DR) the fits of a batch run one at a time (``lax.map`` without vmap): the trend term
+holds a J x (N + 1) kernel (70 MB at N = 2^19), and, unvmapped, the ``lax.cond`` of
+:func:`estimator.boundary.amplitude_intervals` skips the hypotheses' covariances of a fit that needs
+no boundary interval (under vmap it would evaluate both branches)."""
 
 
 # ---------------------------------------------------------------------------------------------
