@@ -406,6 +406,7 @@ def main(argv=None) -> str:
     p.add_argument("--out", default=None)
     p.add_argument("--block", type=int, default=None, help="extra coverage cases in blocks of this many replications")
     p.add_argument("--partial", default=None, help="after each block, write the rows so far to PARTIAL.<case>.md")
+    p.add_argument("--seed", type=int, default=0, help="coverage: the draws (row keys 1000 seed + case)")
     args = p.parse_args(argv)
     global LENGTHS
     if args.lengths:
@@ -413,7 +414,7 @@ def main(argv=None) -> str:
     t0 = time.perf_counter()
     if args.study == "coverage":
         reps = args.reps or 500
-        rows = coverage_rows(reps, args.weighting, only=args.only, block=args.block, partial_out=args.partial)
+        rows = coverage_rows(reps, args.weighting, args.seed, only=args.only, block=args.block, partial_out=args.partial)
         lines = _header(
             "Coverage of the asymptotic 95% intervals (delta method, GMWM sandwich)",
             reps,
