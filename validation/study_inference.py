@@ -402,15 +402,18 @@ def main(argv=None) -> str:
     p.add_argument("--b", type=int, default=50, help="bootstrap replications per outer replication")
     p.add_argument("--weighting", default="diag", choices=["diag", "full"])
     p.add_argument("--lengths", default=None, help="comma-separated series lengths (coverage)")
+    p.add_argument("--freqs", default=None, help="comma-separated sampling frequencies in Hz (coverage)")
     p.add_argument("--only", default=None, help="coverage cases by name (comma-separated)")
     p.add_argument("--out", default=None)
     p.add_argument("--block", type=int, default=None, help="extra coverage cases in blocks of this many replications")
     p.add_argument("--partial", default=None, help="after each block, write the rows so far to PARTIAL.<case>.md")
     p.add_argument("--seed", type=int, default=0, help="coverage: the draws (row keys 1000 seed + case)")
     args = p.parse_args(argv)
-    global LENGTHS
+    global LENGTHS, FREQS
     if args.lengths:
         LENGTHS = tuple(int(v) for v in args.lengths.split(","))
+    if args.freqs:
+        FREQS = tuple(float(v) for v in args.freqs.split(","))
     t0 = time.perf_counter()
     if args.study == "coverage":
         reps = args.reps or 500
