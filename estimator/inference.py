@@ -531,13 +531,24 @@ def fits_of_wv(
 
 @partial(
     jax.jit,
-    static_argnames=("layout", "weighting", "n", "levels", "robust", "eff", "b", "n_starts", "max_steps", "rtol"),
+    static_argnames=("layout", "weighting", "n", "levels", "robust", "eff", "b", "n_starts", "max_steps", "rtol", "fast"),
 )
-def bootstrap_core(key, u, freq, c, layout, weighting, n, levels, robust, eff, b, n_starts, max_steps, rtol):
+def bootstrap_core(key, u, freq, c, layout, weighting, n, levels, robust, eff, b, n_starts, max_steps, rtol, fast=True):
+    """The B replications: simulate, WV, refit. ``fast`` (default): the same draws with the blocked
+    recurrences, and the refits warm-started at ``u`` with the full estimator as fallback
+    (:mod:`estimator.bootstrap_fast`); ``fast=False``: every refit by the full estimator."""
     model = NoiseModel(layout.components(u))
     keys = jax.random.split(key, b)
-    nu_star = simulate_wv(model, keys, n, levels, robust, c)
     tau = scales(levels)
+    if fast and layout.chain is None and layout.first_level == 1:
+        from .bootstrap_fast import simulate_wv_blocked, warm_refit
+
+        nu_star = simulate_wv_blocked(model, keys, n, levels, robust, c)
+        size = refit_batch_size(b)
+        u_star, obj, conv, _ = warm_refit(nu_star, u, tau, layout, weighting, n, eff, n_starts, max_steps, rtol, size)
+        l_est, l_kf = jax.vmap(lambda v: links(layout, v, freq))(u_star)
+        return l_est, l_kf, obj, conv, nu_star
+    nu_star = simulate_wv(model, keys, n, levels, robust, c)
     core, _, _ = refit_wv(nu_star, tau, layout, weighting, n, eff, n_starts, max_steps, rtol)
     u_star = core.u[:, -1]
     l_est, l_kf = jax.vmap(lambda v: links(layout, v, freq))(u_star)
@@ -578,10 +589,16 @@ def bootstrap(
     n_starts: int = 4,
     max_steps: int = 64,
     rtol: float = 1e-8,
+    fast: bool = True,
 ) -> Bootstrap:
     """Parametric bootstrap of a single fit ``res``: ``b`` series simulated from ``res.model``,
     their wavelet variances (same J, same estimator, classic or robust) and their refits (same
     weighting, same starts), as one compiled, vmapped computation.
+
+    ``fast`` (default): each refit is one Levenberg-Marquardt run of the full model from the fit,
+    under the replication's own pilot weighting, with the full estimator (every start) where that
+    run does not converge or a grid start does better (:mod:`estimator.bootstrap_fast`); the series
+    are the same draws. ``fast=False``: every refit by the full estimator.
 
     ``method``: ``"normal"`` (``l_hat -/+ z sd*``, default), ``"percentile"`` (the quantiles of
     ``l*``) or ``"basic"`` (``2 l_hat - q*``), on the link scale.
@@ -613,6 +630,7 @@ def bootstrap(
         n_starts,
         max_steps,
         rtol,
+        fast=fast,
     )
     l_hat_est, l_hat_kf = links(layout, res.u, res.freq)
     intervals = bootstrap_intervals(layout, l_hat_est, l_hat_kf, l_est, l_kf, ~res.at_boundary, level, method)

@@ -1,0 +1,212 @@
+"""The fast path of the parametric bootstrap (:func:`estimator.inference.bootstrap`): the same
+simulated series, a cheaper way to the same refits.
+
+Simulation (:func:`simulate_wv_blocked`). Each replication's series is the model's own draw
+(:meth:`sim.imu_models.NoiseModel.simulate`: one subkey per component, the same normal draws),
+but the two recurrences that dominated the CPU time after the draws are computed by blocks:
+
+    GM:  x_k = phi x_{k-1} + b_k,   RW:  x_k = x_{k-1} + eta_{k-1}   (phi = 1),
+
+split into blocks of ``L`` samples. Inside a block the recurrence from a zero start is one
+matrix product with the ``L x L`` lower-triangular ``T_ij = phi^(i-j)`` (i >= j); the value at
+the end of every block then obeys the same recurrence with ``phi^L`` on N / L samples (solved the
+same way, recursively), and each block adds ``phi^(i+1)`` times the previous block's end. The
+values are those of the sequential recurrence up to rounding (each output is a sum of at most
+``L log_L N`` products, against the ``2 log2 N`` levels of ``jax.lax.associative_scan``), with
+``phi^k = exp(-k beta dt)`` exact also for phi near 1. Other processes use their own ``simulate``.
+
+Refit (:func:`warm_refit`). A parametric bootstrap refits each replication's wavelet variance
+with the estimator's own weighting (the pilot fit and its model covariance, per replication, as
+:func:`estimator.gmwm.fit_core`), but the optimum of a replication lies near the fit it was
+simulated from: one Levenberg-Marquardt run of the full model started at ``u_hat`` replaces
+the grid + sub-model starts (54 runs for WN+GM+RW). A replication whose warm run does not
+converge, or ends above the best grid start of the full model (another basin), is refitted by
+the full estimator (:func:`estimator.gmwm.solve_submodels`, every start), one at a time, so
+that the answer is the global estimator's wherever the warm start could differ from it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+
+from sim.imu_models import NoiseModel
+
+from .core import COV_FLOOR, floor_cov, map_in_chunks, masked_wv, scales
+from .covariance import model_wv_covariances
+from .gmwm import STATIONARY_TOL, pilot_start, solve_submodels, whitening
+from .layout import Layout
+from .starts import grid_starts
+from .wavelet_variance import wv_core
+
+BLOCK = 32
+"""Samples per block of the blocked recurrence: ``2 BLOCK`` flops per sample in one matrix product."""
+SIM_SAMPLES_PER_CHUNK = 2**23
+"""Series simulated at a time (``max(1, SIM_SAMPLES_PER_CHUNK // N)``, vmapped inside a ``lax.map``)."""
+
+
+def _powers(phi, beta_dt, k):
+    """``phi^k`` for integer-valued ``k >= 0``: ``exp(-k beta_dt)`` for phi > 0 (exact near 1),
+    ``sign(phi)^k |phi|^k`` otherwise."""
+    sign = jnp.where((phi < 0.0) & (jnp.mod(k, 2.0) == 1.0), -1.0, 1.0)
+    return jnp.where(phi > 0.0, jnp.exp(-k * jnp.where(phi > 0.0, beta_dt, 0.0)), sign * jnp.abs(phi) ** k)
+
+
+def ar1_recurrence(b, phi, beta_dt, block: int = BLOCK):
+    """``x_k = phi x_{k-1} + b_k`` along the last axis of ``b`` (``x_{-1} = 0``), ``beta_dt =
+    -log(phi)`` for phi > 0 (``phi = 1, beta_dt = 0``: the cumulative sum), by blocks (see the
+    module docstring)."""
+    n = b.shape[-1]
+    m = -(-n // block)
+    bp = jnp.pad(b, [(0, 0)] * (b.ndim - 1) + [(0, m * block - n)]).reshape(b.shape[:-1] + (m, block))
+    i = jnp.arange(block, dtype=b.dtype)
+    lag = i[:, None] - i[None, :]
+    t_mat = jnp.where(lag >= 0, _powers(phi, beta_dt, jnp.maximum(lag, 0.0)), 0.0)  # T_ij = phi^(i-j)
+    y = bp @ t_mat.T  # each block from a zero start
+    if m > 1:
+        # the value at the end of every block: the same recurrence with phi^L
+        ends = ar1_recurrence(y[..., -1], _powers(phi, beta_dt, float(block)), block * beta_dt, block)
+        prev = jnp.concatenate([jnp.zeros_like(ends[..., :1]), ends[..., :-1]], axis=-1)
+        y = y + prev[..., None] * _powers(phi, beta_dt, i + 1.0)
+    return y.reshape(b.shape[:-1] + (m * block,))[..., :n]
+
+
+def simulate_blocked(model: NoiseModel, key, n: int):
+    """:meth:`NoiseModel.simulate` (the same subkeys and normal draws) with the GM and RW
+    recurrences by blocks (:func:`ar1_recurrence`); equal to it up to rounding."""
+    keys = jax.random.split(key, len(model.components))
+    out = []
+    for c, k in zip(model.components, keys, strict=True):
+        if c.kind == "GM" and math.prod(jnp.shape(c.phi)) == 1:
+            dtype = c.sigma2.dtype
+            z = jax.random.normal(k, (n,), dtype=dtype)
+            b = (jnp.sqrt(c.sigma2) * z).at[0].set(jnp.sqrt(c.stationary_variance) * z[0])
+            out.append(ar1_recurrence(b, c.phi, c.beta_dt))
+        elif c.kind == "RW" and math.prod(jnp.shape(c.gamma2)) == 1:
+            eta = jnp.sqrt(c.gamma2) * jax.random.normal(k, (n - 1,), dtype=c.gamma2.dtype)
+            walk = ar1_recurrence(eta, jnp.ones((), eta.dtype), jnp.zeros((), eta.dtype))
+            out.append(jnp.concatenate([jnp.zeros((1,), eta.dtype), walk]))
+        else:
+            out.append(c.simulate(k, n))
+    return sum(out)
+
+
+def simulate_wv_blocked(model: NoiseModel, keys, n: int, levels: int, robust: bool, c):
+    """The wavelet variances of ``len(keys)`` series of ``n`` samples (:func:`simulate_blocked`),
+    as :func:`estimator.inference.simulate_wv` (same draws; equal up to rounding)."""
+
+    def one(k):
+        return wv_core(simulate_blocked(model, k, n), levels, robust, c, jnp.float64)
+
+    chunk = max(1, min(keys.shape[0], SIM_SAMPLES_PER_CHUNK // n))
+    return jax.lax.map(one, keys, batch_size=chunk)
+
+
+def model_wv_variances(difference_spectra, n: int, levels: int, eff: float = 1.0, chunk: int = 2**13):
+    """The diagonal of :func:`estimator.covariance.model_wv_covariances` (C x J): the same trapezoid
+    sum on the same grid, ``Var(nu_hat_j) = 2 (2 / N) sum_f K_j(f)^2 S_d(f)^2 / M_j / eff`` plus the
+    f = 0 ordinate, without the J (J - 1) / 2 off-diagonal products, which the diagonal weighting
+    never reads (a ninth of the flops at J = 18). Equal to that diagonal up to rounding."""
+    k_max = (n - 1) // 2
+    n_chunks = max(-(-k_max // chunk), 1)
+    k = jnp.arange(1, n_chunks * chunk + 1, dtype=jnp.float64).reshape(n_chunks, chunk)
+    tau = scales(levels)
+
+    def kernels(k_c):
+        sf2 = jnp.square(jnp.sin(jnp.pi * (k_c / n)))
+        rows, sn2 = [], sf2
+        for _ in range(levels):  # sin^2(pi f m), m = 2^(j-1), by doubling (as model_wv_covariances)
+            rows.append(sn2)
+            sn2 = 4.0 * sn2 * (1.0 - sn2)
+        return jnp.square(jnp.stack(rows, axis=1) / sf2[:, None]) / (tau[None, :] ** 2)  # [chunk, J]
+
+    kerns = jax.vmap(kernels)(k)
+
+    def body(acc, xs):
+        k_c, kern = xs
+        s = jnp.where((k_c <= k_max)[None, :], difference_spectra(k_c / n), 0.0)  # [C, chunk]
+        return acc + jnp.square(kern).T @ jnp.square(s).T, None
+
+    n_models = difference_spectra(jnp.zeros(1)).shape[0]
+    acc, _ = jax.lax.scan(body, jnp.zeros((levels, n_models)), (k, kerns))
+    g0 = jnp.square(tau)[None, :] / 16.0 * difference_spectra(jnp.zeros(1))[:, :1]  # [C, J]: the f = 0 ordinate
+    c_diag = 2.0 * acc.T / n + jnp.square(g0) / n
+    return 2.0 * c_diag / (n - tau + 1.0) / eff
+
+
+def _full_residual(u, args):
+    """``W (nu_hat - nu(max(u, lower)))`` of the full model (as the estimator's residual)."""
+    layout, nu_hat, whiten, tau, lower = args
+    return whiten @ (nu_hat - masked_wv(layout, jnp.maximum(u, lower), tau, jnp.ones(layout.n_components)))
+
+
+def warm_refit(
+    nu_star,
+    u_hat,
+    tau,
+    layout: Layout,
+    weighting: str,
+    n: int,
+    eff: float,
+    n_starts=4,
+    max_steps=64,
+    rtol=1e-8,
+    batch_size=4,
+):
+    """Refits of the B wavelet variances ``nu_star`` (B x J) for the bootstrap: the estimator's
+    pilot weighting of each (the B pilot integrals in one pass, as
+    :func:`estimator.inference.refit_wv`), then one Levenberg-Marquardt run of the full model
+    from ``u_hat``; where it does not converge or ends above the full model's best grid start,
+    the full estimator (every sub-model and start). Returns ``(u, objective, converged, warm)``
+    of the full model (``warm``: the warm run was kept)."""
+    import optimistix as optx  # imported when traced (as estimator.gmwm)
+
+    u0 = jax.vmap(lambda nu: pilot_start(layout, nu, tau, n, eff))(nu_star)
+
+    def spectra(f):
+        return jax.vmap(lambda u: NoiseModel(layout.components(u)).difference_spectrum(f))(u0)
+
+    if weighting == "diag":  # W = diag(V)^-1/2 reads the variances only
+        var = model_wv_variances(spectra, n, tau.shape[0], eff) + jnp.square(COV_FLOOR * nu_star)
+        whitens = jax.vmap(jnp.diag)(1.0 / jnp.sqrt(var))
+    else:
+        covs = jax.vmap(floor_cov)(model_wv_covariances(spectra, n, tau.shape[0], eff), nu_star)
+        whitens = jax.vmap(lambda c: whitening(c, weighting))(covs)
+    solver = optx.LevenbergMarquardt(rtol=rtol, atol=rtol)
+    amp = jnp.asarray(layout.amplitude)
+
+    def warm(args):
+        nu, whiten = args
+        _, grid_obj, template = grid_starts(layout, nu, whiten, tau, 1)
+        # the estimator's lower bound on the amplitudes (1e-6 of the floor: see solve_submodels)
+        lower = jnp.full(layout.n_params, -jnp.inf).at[amp].set(template[-1, amp] - jnp.log(1e6))
+        fargs = (layout, nu, whiten, tau, lower)
+        sol = optx.least_squares(
+            _full_residual, solver, jnp.maximum(u_hat, lower), args=fargs, max_steps=max_steps, throw=False
+        )
+        u = layout.clamp(jnp.maximum(sol.value, lower))
+        r = _full_residual(u, fargs)
+        obj = jnp.where(jnp.all(jnp.isfinite(r)), r @ r, jnp.inf)
+        # converged: LM's own test, or first-order optimality (as the estimator's stationary test)
+        jac = jax.jacfwd(_full_residual)(u, fargs)
+        left, sv, _ = jnp.linalg.svd(jac, full_matrices=False)
+        decrement = jnp.sum(jnp.where(sv > sv[0] * 1e-12, left.T @ r, 0.0) ** 2)
+        conv = (sol.result == optx.RESULTS.successful) | (decrement <= STATIONARY_TOL * (1.0 + r @ r))
+        keep = conv & (obj <= grid_obj[-1, 0] * (1.0 + 1e-10))
+        return layout.sort_gm(u), obj, conv, keep
+
+    u_w, obj_w, conv_w, keep = map_in_chunks(warm, (nu_star, whitens), batch_size)
+
+    def settle(args):
+        nu, whiten, u, obj, conv, ok = args
+
+        def full():
+            core = solve_submodels(nu, tau, whiten, layout, n_starts, max_steps, rtol)
+            return core.u[-1], core.objective[-1], core.converged[-1]
+
+        return jax.lax.cond(ok, lambda: (u, obj, conv), full)
+
+    u, obj, conv = jax.lax.map(settle, (nu_star, whitens, u_w, obj_w, conv_w, keep))
+    return u, obj, conv, keep
