@@ -18,11 +18,12 @@ values are those of the sequential recurrence up to rounding (each output is a s
 Refit (:func:`warm_refit`). A parametric bootstrap refits each replication's wavelet variance
 with the estimator's own weighting (the pilot fit and its model covariance, per replication, as
 :func:`estimator.gmwm.fit_core`), but the optimum of a replication lies near the fit it was
-simulated from: one Levenberg-Marquardt run of the full model started at ``u_hat`` replaces
-the grid + sub-model starts (54 runs for WN+GM+RW). A replication whose warm run does not
-converge, or ends above the best grid start of the full model (another basin), is refitted by
-the full estimator (:func:`estimator.gmwm.solve_submodels`, every start), one at a time, so
-that the answer is the global estimator's wherever the warm start could differ from it.
+simulated from: two Levenberg-Marquardt runs of the full model, started at ``u_hat`` and at the
+best grid point, replace the grid + sub-model starts (54 runs for WN+GM+RW). A replication where
+either run does not converge, the two end at different objectives, a component ends at its
+boundary (where the sub-model starts matter) or a grid start does better, is refitted by the
+full estimator (:func:`estimator.gmwm.solve_submodels`, every start), one at a time, so that the
+answer is the global estimator's wherever the warm start could differ from it.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ import jax.numpy as jnp
 
 from sim.imu_models import NoiseModel
 
-from .core import COV_FLOOR, floor_cov, map_in_chunks, masked_wv, scales
+from .core import COV_FLOOR, at_boundary, floor_cov, map_in_chunks, masked_wv, scales
 from .covariance import model_wv_covariances
 from .gmwm import STATIONARY_TOL, pilot_start, solve_submodels, whitening
 from .layout import Layout
@@ -51,7 +52,8 @@ def _powers(phi, beta_dt, k):
     """``phi^k`` for integer-valued ``k >= 0``: ``exp(-k beta_dt)`` for phi > 0 (exact near 1),
     ``sign(phi)^k |phi|^k`` otherwise."""
     sign = jnp.where((phi < 0.0) & (jnp.mod(k, 2.0) == 1.0), -1.0, 1.0)
-    return jnp.where(phi > 0.0, jnp.exp(-k * jnp.where(phi > 0.0, beta_dt, 0.0)), sign * jnp.abs(phi) ** k)
+    value = jnp.where(phi > 0.0, jnp.exp(-k * jnp.where(phi > 0.0, beta_dt, 0.0)), sign * jnp.abs(phi) ** k)
+    return jnp.where(k == 0.0, 1.0, value)
 
 
 def ar1_recurrence(b, phi, beta_dt, block: int = BLOCK):
@@ -67,7 +69,9 @@ def ar1_recurrence(b, phi, beta_dt, block: int = BLOCK):
     y = bp @ t_mat.T  # each block from a zero start
     if m > 1:
         # the value at the end of every block: the same recurrence with phi^L
-        ends = ar1_recurrence(y[..., -1], _powers(phi, beta_dt, float(block)), block * beta_dt, block)
+        phi_l = _powers(phi, beta_dt, float(block))
+        beta_l = jnp.where(phi > 0.0, block * beta_dt, -jnp.log(jnp.abs(phi_l)))  # -log(phi^L), phi^L >= 0
+        ends = ar1_recurrence(y[..., -1], phi_l, beta_l, block)
         prev = jnp.concatenate([jnp.zeros_like(ends[..., :1]), ends[..., :-1]], axis=-1)
         y = y + prev[..., None] * _powers(phi, beta_dt, i + 1.0)
     return y.reshape(b.shape[:-1] + (m * block,))[..., :n]
@@ -179,22 +183,32 @@ def warm_refit(
 
     def warm(args):
         nu, whiten = args
-        _, grid_obj, template = grid_starts(layout, nu, whiten, tau, 1)
+        grid_u, grid_obj, template = grid_starts(layout, nu, whiten, tau, 1)
         # the estimator's lower bound on the amplitudes (1e-6 of the floor: see solve_submodels)
         lower = jnp.full(layout.n_params, -jnp.inf).at[amp].set(template[-1, amp] - jnp.log(1e6))
         fargs = (layout, nu, whiten, tau, lower)
-        sol = optx.least_squares(
-            _full_residual, solver, jnp.maximum(u_hat, lower), args=fargs, max_steps=max_steps, throw=False
-        )
-        u = layout.clamp(jnp.maximum(sol.value, lower))
-        r = _full_residual(u, fargs)
-        obj = jnp.where(jnp.all(jnp.isfinite(r)), r @ r, jnp.inf)
-        # converged: LM's own test, or first-order optimality (as the estimator's stationary test)
-        jac = jax.jacfwd(_full_residual)(u, fargs)
-        left, sv, _ = jnp.linalg.svd(jac, full_matrices=False)
-        decrement = jnp.sum(jnp.where(sv > sv[0] * 1e-12, left.T @ r, 0.0) ** 2)
-        conv = (sol.result == optx.RESULTS.successful) | (decrement <= STATIONARY_TOL * (1.0 + r @ r))
-        keep = conv & (obj <= grid_obj[-1, 0] * (1.0 + 1e-10))
+
+        def run(u0):
+            sol = optx.least_squares(
+                _full_residual, solver, jnp.maximum(u0, lower), args=fargs, max_steps=max_steps, throw=False
+            )
+            u = layout.clamp(jnp.maximum(sol.value, lower))
+            r = _full_residual(u, fargs)
+            obj = jnp.where(jnp.all(jnp.isfinite(r)), r @ r, jnp.inf)
+            # converged: LM's own test, or first-order optimality (as the estimator's stationary test)
+            jac = jax.jacfwd(_full_residual)(u, fargs)
+            left, sv, _ = jnp.linalg.svd(jac, full_matrices=False)
+            decrement = jnp.sum(jnp.where(sv > sv[0] * 1e-12, left.T @ r, 0.0) ** 2)
+            conv = (sol.result == optx.RESULTS.successful) | (decrement <= STATIONARY_TOL * (1.0 + r @ r))
+            return u, obj, conv
+
+        # two starts, the fit and the best grid point of the full model: kept where both reach the
+        # same interior optimum (no component at its boundary) and no grid start does better
+        us, objs, convs = jax.vmap(run)(jnp.stack([u_hat, grid_u[-1, 0]]))
+        u, obj, conv = us[0], objs[0], convs[0]
+        agree = jnp.abs(objs[1] - objs[0]) <= 1e-7 * (1.0 + objs[0])
+        interior = ~jnp.any(at_boundary(layout, u, layout.component_wv(u, tau)))
+        keep = conv & convs[1] & agree & interior & (obj <= grid_obj[-1, 0] * (1.0 + 1e-10))
         return layout.sort_gm(u), obj, conv, keep
 
     u_w, obj_w, conv_w, keep = map_in_chunks(warm, (nu_star, whitens), batch_size)
