@@ -74,6 +74,7 @@ def replicates():
     return res, nus, n
 
 
+@pytest.mark.slow  # compiles the full estimator and the warm path (minutes on the loaded 2-core CPU)
 @pytest.mark.parametrize("weighting", ["diag", "full"])
 def test_warm_refits_are_the_estimators(replicates, weighting):
     """The warm refits reach the full estimator's optimum (objective to 1e-9, parameters to 1e-6),
@@ -87,6 +88,7 @@ def test_warm_refits_are_the_estimators(replicates, weighting):
     assert jnp.allclose(u, core.u[:, -1], rtol=0.0, atol=1e-6)
 
 
+@pytest.mark.slow  # compiles the full estimator and the warm path (minutes on the loaded 2-core CPU)
 def test_a_warm_run_that_fails_falls_back_to_the_full_estimator(replicates):
     """With two LM steps from a start far away the warm runs do not converge: every replication is
     then the full estimator's (the same values as refit_wv with max_steps = 2)."""
@@ -101,6 +103,7 @@ def test_a_warm_run_that_fails_falls_back_to_the_full_estimator(replicates):
     assert jnp.array_equal(conv, core.converged[:, -1])
 
 
+@pytest.mark.slow  # compiles the full estimator and the warm path (minutes on the loaded 2-core CPU)
 def test_the_fast_bootstrap_is_the_full_one(replicates):
     """bootstrap (fast) and bootstrap(fast=False): the same draws, the same refits (to 1e-6 in the
     links), the same standard errors and p-value."""
