@@ -53,6 +53,19 @@ STATIONARY_TOL = 1e-8
 """A fit counts as converged when a Gauss-Newton step would lower its objective by less than this
 (relative to 1 + objective), or when Levenberg-Marquardt met its own tolerance."""
 
+SUBMODEL_LANE_CHUNK = 32
+"""On the CPU, :func:`solve_submodels` runs a level's Levenberg-Marquardt lanes as a loop over vmapped
+chunks of this many real lanes (issue 18: ``select``'s union, 7 components). A vmapped LM batch runs
+every lane until its slowest one stops, and the levels' lane tables are padded to the widest level
+(1,960 lanes for 949 real ones at k = 7): in chunks, only the real lanes run, and a chunk stops with
+its own slowest lane. The lanes are independent, so the fits are those of the whole batch. On an
+accelerator (where the lanes run in parallel) the whole level is one batch."""
+
+
+def submodel_lane_chunk() -> int | None:
+    """:data:`SUBMODEL_LANE_CHUNK` on the CPU, None (the whole level at once) on an accelerator."""
+    return SUBMODEL_LANE_CHUNK if jax.default_backend() == "cpu" else None
+
 
 def whitening(cov: Float[Array, "J J"], weighting: str) -> Float[Array, "J J"]:
     """``W`` with ``W^T W = Omega``: ``diag(V)^-1/2`` or ``L^-1`` for ``V = L L^T``."""
@@ -96,7 +109,7 @@ def _level_tables(k: int):
     return jnp.asarray(masks), jnp.asarray(lv_idx), jnp.asarray(lv_sub)
 
 
-def _lane_tables(k: int, n_grid: int):
+def _lane_tables(k: int, n_grid: int, chunk: int | None = None):
     """Which Levenberg-Marquardt runs each level of :func:`solve_submodels` needs, as static tables.
 
     A level's sub-models (``W`` of them, padded by repeating the last) each have ``n_grid`` grid
@@ -107,7 +120,9 @@ def _lane_tables(k: int, n_grid: int):
     and ``slot_lane[level][w][slot]`` the lane that holds each slot (a copy points at its original).
     For ``k = 7`` (``select``'s union) this is 1,960 lanes for 2,695 slots; for ``k = 3``, 54 for 63.
     Returns ``(lane_w, lane_slot, slot_lane)`` of shapes ``[L, n_lanes]``, ``[L, n_lanes]``,
-    ``[L, W, n_grid + k]``."""
+    ``[L, W, n_grid + k]``. With ``chunk``, the lanes of each level are padded to whole chunks of
+    ``chunk`` and a fourth table, ``n_chunks`` (shape ``[L]``), counts each level's chunks of real lanes
+    (:data:`SUBMODEL_LANE_CHUNK`)."""
     masks, lv_idx, lv_sub = _level_lists(k)
     lanes, slot_lane = [], []
     for idx, subs in zip(lv_idx, lv_sub, strict=True):
@@ -129,9 +144,15 @@ def _lane_tables(k: int, n_grid: int):
         lanes.append(lane)
         slot_lane.append(table)
     width = max(len(lane) for lane in lanes)
+    if chunk is not None:  # whole chunks of lanes: the last chunk of a level is padded
+        width = -(-width // chunk) * chunk
+    n_real = [len(lane) for lane in lanes]
     lanes = [lane + [lane[0]] * (width - len(lane)) for lane in lanes]
     lane_w = jnp.asarray([[w for w, _ in lane] for lane in lanes], dtype=jnp.int32)
     lane_slot = jnp.asarray([[slot for _, slot in lane] for lane in lanes], dtype=jnp.int32)
+    if chunk is not None:
+        n_chunks = jnp.asarray([-(-r // chunk) for r in n_real], dtype=jnp.int32)
+        return lane_w, lane_slot, jnp.asarray(slot_lane, dtype=jnp.int32), n_chunks
     return lane_w, lane_slot, jnp.asarray(slot_lane, dtype=jnp.int32)
 
 
@@ -188,7 +209,13 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
     masks, lv_idx, lv_sub = _level_tables(k)
     owner = jnp.asarray(layout.owner)
     grid_u, _, template = grid_starts(layout, nu_hat, whiten, tau, n_starts, grid_tau)
-    lane_w, lane_slot, slot_lane = _lane_tables(k, grid_u.shape[1])
+    chunk = submodel_lane_chunk()
+    tables = _lane_tables(k, grid_u.shape[1], chunk)
+    lane_w, lane_slot, slot_lane = tables[:3]
+    if chunk is None or lane_w.shape[1] <= chunk:
+        chunk, n_chunks = None, jnp.zeros(lane_w.shape[0], jnp.int32)
+    else:
+        n_chunks = tables[3]
     import optimistix as optx  # imported when traced: a one-shot gmwm process that loads its program never needs it
 
     solver = optx.LevenbergMarquardt(rtol=rtol, atol=rtol)
@@ -224,7 +251,7 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
 
     def level(carry, xs):
         u_fin, obj_fin, conv_fin, steps_fin = carry
-        idx, subs, l_w, l_slot, s_lane = xs
+        idx, subs, l_w, l_slot, s_lane, n_c = xs
         own = grid_u[idx]  # [W, S, p]
         has_sub = subs >= 0
         sub = jnp.maximum(subs, 0)
@@ -234,7 +261,18 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
         starts = jnp.concatenate([own, emb], axis=1)
         mask = masks[idx].astype(nu_hat.dtype)
         # only the distinct runs (lanes) are solved, then laid out again as [W, slots] (_lane_tables)
-        lanes = jax.vmap(solve)(starts[l_w, l_slot], mask[l_w])
+        if chunk is None:
+            lanes = jax.vmap(solve)(starts[l_w, l_slot], mask[l_w])
+        else:  # the level's n_c chunks of real lanes, one vmapped chunk at a time (SUBMODEL_LANE_CHUNK)
+
+            def one_chunk(c, buf):
+                c_w, c_slot = (jax.lax.dynamic_slice_in_dim(a, c * chunk, chunk) for a in (l_w, l_slot))
+                out = jax.vmap(solve)(starts[c_w, c_slot], mask[c_w])
+                return tuple(jax.lax.dynamic_update_slice_in_dim(b, o, c * chunk, 0) for b, o in zip(buf, out))
+
+            shapes = jax.eval_shape(jax.vmap(solve), starts[l_w[:chunk], l_slot[:chunk]], mask[l_w[:chunk]])
+            buf = tuple(jnp.zeros((l_w.shape[0],) + a.shape[1:], a.dtype) for a in shapes)
+            lanes = jax.lax.fori_loop(0, n_c, one_chunk, buf)
         u, obj, conv, steps = (a[s_lane] for a in lanes)
         obj = jnp.where(jnp.isnan(obj), jnp.inf, obj)
         # among the starts that reach the best objective (to 1e-10), prefer one LM declared converged
@@ -256,7 +294,7 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
         jnp.zeros(n_masks, bool),
         jnp.zeros(n_masks, jnp.int32),
     )
-    (u, obj, conv, steps), _ = jax.lax.scan(level, init, (lv_idx, lv_sub, lane_w, lane_slot, slot_lane))
+    (u, obj, conv, steps), _ = jax.lax.scan(level, init, (lv_idx, lv_sub, lane_w, lane_slot, slot_lane, n_chunks))
     u = jax.vmap(layout.sort_gm)(u)
     return _Core(u, obj, conv, steps)
 
