@@ -268,7 +268,7 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
             def one_chunk(c, buf):
                 c_w, c_slot = (jax.lax.dynamic_slice_in_dim(a, c * chunk, chunk) for a in (l_w, l_slot))
                 out = jax.vmap(solve)(starts[c_w, c_slot], mask[c_w])
-                return tuple(jax.lax.dynamic_update_slice_in_dim(b, o, c * chunk, 0) for b, o in zip(buf, out))
+                return tuple(jax.lax.dynamic_update_slice_in_dim(b, o, c * chunk, 0) for b, o in zip(buf, out, strict=True))
 
             shapes = jax.eval_shape(jax.vmap(solve), starts[l_w[:chunk], l_slot[:chunk]], mask[l_w[:chunk]])
             buf = tuple(jnp.zeros((l_w.shape[0],) + a.shape[1:], a.dtype) for a in shapes)

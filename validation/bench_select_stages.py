@@ -112,9 +112,7 @@ def main(argv=None) -> str:
         (abs(a - b) / max(abs(a), abs(b), 1e-300) for a, b in zip(old["objective"], new["objective"], strict=True)),
         default=0.0,
     )
-    rows = [
-        f"| {s} | {old['t'][s]:.2f} | {new['t'][s]:.2f} | {old['t'][s] / max(new['t'][s], 1e-9):.2f}x |" for s in STAGES
-    ]
+    rows = [f"| {s} | {old['t'][s]:.2f} | {new['t'][s]:.2f} | {old['t'][s] / max(new['t'][s], 1e-9):.2f}x |" for s in STAGES]
     lines = [
         f"# select stages at N = {args.n:,}: this tree ({rev}{', with uncommitted changes' if dirty else ''}) "
         f"against {args.base}",
