@@ -57,9 +57,11 @@ SUBMODEL_LANE_CHUNK = 32
 """On the CPU, :func:`solve_submodels` runs a level's Levenberg-Marquardt lanes as a loop over vmapped
 chunks of this many real lanes (issue 18: ``select``'s union, 7 components). A vmapped LM batch runs
 every lane until its slowest one stops, and the levels' lane tables are padded to the widest level
-(1,960 lanes for 949 real ones at k = 7): in chunks, only the real lanes run, and a chunk stops with
-its own slowest lane. The lanes are independent, so the fits are those of the whole batch. On an
-accelerator (where the lanes run in parallel) the whole level is one batch."""
+(1,960 lanes for 949 real ones at k = 7): in chunks, only the real lanes run (1,024 lane slots at
+k = 7), and a chunk stops with its own slowest lane. Used only where the chunks hold fewer lane slots
+than the padded levels (k >= 5: ``gmwm fit`` of WN+GM+RW, k = 3, keeps one batch of 18 lanes a level).
+The lanes are independent, so the fits are those of the whole batch. On an accelerator (where the
+lanes run in parallel) the whole level is one batch."""
 
 
 def submodel_lane_chunk() -> int | None:
@@ -209,13 +211,14 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
     masks, lv_idx, lv_sub = _level_tables(k)
     owner = jnp.asarray(layout.owner)
     grid_u, _, template = grid_starts(layout, nu_hat, whiten, tau, n_starts, grid_tau)
-    chunk = submodel_lane_chunk()
-    tables = _lane_tables(k, grid_u.shape[1], chunk)
-    lane_w, lane_slot, slot_lane = tables[:3]
-    if chunk is None or lane_w.shape[1] <= chunk:
-        chunk, n_chunks = None, jnp.zeros(lane_w.shape[0], jnp.int32)
-    else:
-        n_chunks = tables[3]
+    lane_w, lane_slot, slot_lane = _lane_tables(k, grid_u.shape[1])
+    chunk, n_chunks = submodel_lane_chunk(), jnp.zeros(lane_w.shape[0], jnp.int32)
+    if chunk is not None:  # chunks only where they hold fewer lane slots than the padded levels (k >= 5)
+        chunked = _lane_tables(k, grid_u.shape[1], chunk)
+        if int(chunked[3].sum()) * chunk < lane_w.size:
+            lane_w, lane_slot, slot_lane, n_chunks = chunked
+        else:
+            chunk = None
     import optimistix as optx  # imported when traced: a one-shot gmwm process that loads its program never needs it
 
     solver = optx.LevenbergMarquardt(rtol=rtol, atol=rtol)
