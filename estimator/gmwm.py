@@ -153,7 +153,7 @@ def _lane_tables(k: int, n_grid: int, chunk: int | None = None):
     lane_w = jnp.asarray([[w for w, _ in lane] for lane in lanes], dtype=jnp.int32)
     lane_slot = jnp.asarray([[slot for _, slot in lane] for lane in lanes], dtype=jnp.int32)
     if chunk is not None:
-        n_chunks = jnp.asarray([-(-r // chunk) for r in n_real], dtype=jnp.int32)
+        n_chunks = tuple(-(-r // chunk) for r in n_real)  # Python ints: compared while tracing
         return lane_w, lane_slot, jnp.asarray(slot_lane, dtype=jnp.int32), n_chunks
     return lane_w, lane_slot, jnp.asarray(slot_lane, dtype=jnp.int32)
 
@@ -215,8 +215,9 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
     chunk, n_chunks = submodel_lane_chunk(), jnp.zeros(lane_w.shape[0], jnp.int32)
     if chunk is not None:  # chunks only where they hold fewer lane slots than the padded levels (k >= 5)
         chunked = _lane_tables(k, grid_u.shape[1], chunk)
-        if int(chunked[3].sum()) * chunk < lane_w.size:
-            lane_w, lane_slot, slot_lane, n_chunks = chunked
+        if sum(chunked[3]) * chunk < lane_w.size:
+            lane_w, lane_slot, slot_lane = chunked[:3]
+            n_chunks = jnp.asarray(chunked[3], dtype=jnp.int32)
         else:
             chunk = None
     import optimistix as optx  # imported when traced: a one-shot gmwm process that loads its program never needs it
