@@ -194,7 +194,15 @@ def pilot_covariance(layout: Layout, nu_hat, tau, n: int, eff: float) -> Float[A
 
 @partial(jax.jit, static_argnames=("layout", "weighting", "n_starts", "max_steps", "rtol", "n", "eff", "lm"))
 def fit_core(
-    nu_hat, tau, layout: Layout, weighting: str, n_starts: int, max_steps: int, rtol: float, n: int, eff: float,
+    nu_hat,
+    tau,
+    layout: Layout,
+    weighting: str,
+    n_starts: int,
+    max_steps: int,
+    rtol: float,
+    n: int,
+    eff: float,
     lm: str = "optimistix",
 ):
     """The estimator's compiled core: the pilot weighting (:func:`pilot_covariance`), grid + NNLS

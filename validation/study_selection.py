@@ -336,7 +336,7 @@ def report(cache: str) -> list[str]:
         "(`validation.study_selection.detectability`). A case whose weakest term has power below 80% cannot be "
         "expected to reach the issue's 80% with that criterion, whatever the estimator (an approximation: "
         "asymptotic, linear in log a; 80% needs z >= sqrt(c p_k) + 0.84, i.e. 3.1 for a one-parameter term at `hq`). "
-        "In the main table, \"all kept\" is the product of the terms' powers, the chance that every true term is kept "
+        'In the main table, "all kept" is the product of the terms\' powers, the chance that every true term is kept '
         "if the tests were independent (two weak terms of 88% and 83% leave 73%); it ignores the spurious terms a "
         "criterion may add; like the powers it is an approximation, not a bound.",
         "",
