@@ -257,7 +257,7 @@ def solve_submodels(nu_hat, tau, whiten, layout: Layout, n_starts: int, max_step
         jnp.zeros(n_masks, jnp.int32),
     )
     (u, obj, conv, steps), _ = jax.lax.scan(level, init, (lv_idx, lv_sub, lane_w, lane_slot, slot_lane))
-    u = jax.vmap(layout.sort_gm)(u)
+    u = jax.vmap(layout.sort_gm_within)(u, masks)  # within each sub-model: u and mask stay one fit
     return _Core(u, obj, conv, steps)
 
 

@@ -111,6 +111,27 @@ class Layout:
             u = u.at[s : s + 2].set(blocks[i])
         return u
 
+    def sort_gm_within(self, u: Float[Array, " p"], mask) -> Float[Array, " p"]:
+        """:meth:`sort_gm` among the GM terms of the sub-model ``mask`` (0/1 per component) only: its GM
+        blocks are reordered by increasing correlation time over the slots they occupy, and the
+        blocks of the GM terms outside the sub-model stay where they are. A sort over all GM slots
+        would move a fitted GM into a slot the mask leaves out (and an absent term's start into the
+        sub-model), so that ``u`` and ``mask`` no longer describe the fit whose objective was taken.
+        With every GM in the sub-model it is :meth:`sort_gm`."""
+        if len(self.gm) < 2:
+            return u
+        starts = jnp.asarray(self.gm_log_beta_dt)
+        off = jnp.asarray(mask)[jnp.asarray(self.gm)] <= 0
+        index = jnp.arange(len(self.gm), dtype=u.dtype)
+        # the sub-model's blocks by decreasing beta dt, then the others in slot order; their slots likewise
+        order = jnp.lexsort((jnp.where(off, index, -u[starts]), off))
+        slots = jnp.lexsort((index, off))
+        blocks = jnp.stack([u[s : s + 2] for s in self.gm_log_beta_dt])
+        blocks = blocks.at[slots].set(blocks[order])
+        for i, s in enumerate(self.gm_log_beta_dt):
+            u = u.at[s : s + 2].set(blocks[i])
+        return u
+
 
 @functools.lru_cache(maxsize=64)
 def layout_of(model: str | tuple[str, ...]) -> Layout:

@@ -57,7 +57,7 @@ from jaxtyping import Array, ArrayLike, PRNGKeyArray
 
 from sim.imu_models import PROCESSES, Link, NoiseModel, check_freq, parse_model
 
-from .core import at_boundary, masked_wv, scales
+from .core import BOUNDARY_SHARE, at_boundary, masked_wv, scales
 from .criteria import BOOTSTRAP_OPTIMISM, DEFAULT_CRITERION, criterion_values, rw_in_disguise
 from .criteria import CRITERIA as CRITERIA
 from .gmwm import WEIGHTINGS, fit_core
@@ -148,6 +148,15 @@ def _boundary(layout: Layout, u, tau, mask):
     """Per component of the union: at its boundary within the sub-model ``mask`` (the fit's rule,
     :func:`estimator.core.at_boundary`, on the sub-model's WV); False outside the sub-model."""
     return at_boundary(layout, u, mask[:, None] * layout.component_wv(u, tau)) & (mask > 0)
+
+
+def _negligible(layout: Layout, u, tau, mask):
+    """Per component of the union: in the sub-model ``mask`` and below ``BOUNDARY_SHARE`` of its WV at
+    every scale (the share part of :func:`estimator.core.at_boundary`, without the GM clamp rule):
+    the components that may be dropped from the sub-model's fit without changing its WV."""
+    comp = mask[:, None] * layout.component_wv(u, tau)
+    share = jnp.max(comp / jnp.sum(comp, axis=0)[None, :], axis=1)
+    return (share < BOUNDARY_SHARE) & (mask > 0)
 
 
 def objective_sensitivity(layout: Layout, u, mask, nu_hat, tau, whiten):
@@ -266,16 +275,24 @@ def pick_fits(layout: Layout, u_all, obj_all, nu_hat, tau, whiten, eq, counts):
     components are dropped, have exactly its kinds (a component at its boundary contributes under
     1e-6 of the WV at every scale, so dropping it leaves a fit of the smaller model: this finds a
     candidate's optimum also where its own sub-model fit stopped in a worse local minimum). Where
-    an own sub-model wins with a component at its boundary, the candidate is degenerate."""
+    an own sub-model wins with a component at its boundary, the candidate is degenerate.
+
+    Only a component whose share of the sub-model's WV is below ``BOUNDARY_SHARE`` at every scale
+    is dropped: a GM at its ``log(beta dt)`` clamp is at its boundary too, but may still carry
+    WV (a 5 ms GM at 100 Hz stands for WN), and dropping it would list a fit the smaller model's
+    optimum is not. Every objective returned is ``Q`` recomputed from the returned ``u`` and mask, so
+    that the three describe one fit."""
     masks = jnp.asarray(subsets(layout.n_components), dtype=nu_hat.dtype)
-    edge = jax.vmap(lambda u, m: _boundary(layout, u, tau, m))(u_all, masks)
-    eff = masks * (~edge)
+    negligible = jax.vmap(lambda u, m: _negligible(layout, u, tau, m))(u_all, masks)
+    eff = masks * (~negligible)
 
     def q(u, m):
         r = whiten @ (nu_hat - masked_wv(layout, u, tau, m))
         return r @ r
 
     q_eff = jax.vmap(q)(u_all, eff)
+    q_own = jax.vmap(q)(u_all, masks)
+    obj_all = jnp.where(jnp.isfinite(obj_all) & jnp.isfinite(q_own), q_own, jnp.inf)
     q_eff = jnp.where(jnp.isfinite(q_eff), q_eff, jnp.inf)
     match = jnp.all(jax.vmap(lambda m: _kind_counts(layout, m))(eff)[None, :, :] == counts[:, None, :], axis=-1)
     cand_q = jnp.where(match, q_eff[None, :], jnp.inf)  # C x M
