@@ -115,7 +115,8 @@ def _pick(layout, cands, u_all, nu_hat, tau, whiten):
     obj_all = jax.vmap(lambda u, m: _q_raw(layout, nu_hat, tau, whiten, u, m))(u_all, masks)
     eq = jnp.asarray(equivalent_masks(union_of(cands), cands))
     counts = jnp.asarray([[float(c.count(k)) for k in PROCESSES] for c in cands])
-    return obj_all, pick_fits(layout, u_all, obj_all, nu_hat, tau, whiten, eq, counts)
+    # one compiled program for both calls (op by op it takes ~20 s on the shared machine)
+    return obj_all, jax.jit(pick_fits, static_argnums=0)(layout, u_all, obj_all, nu_hat, tau, whiten, eq, counts)
 
 
 def _q_raw(layout, nu_hat, tau, whiten, u, mask):
