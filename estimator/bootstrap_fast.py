@@ -36,7 +36,7 @@ import jax.numpy as jnp
 from sim.imu_models import NoiseModel
 
 from .core import COV_FLOOR, at_boundary, floor_cov, map_in_chunks, masked_wv, scales
-from .covariance import model_wv_covariances
+from .covariance import kernel_chunks, model_wv_covariances
 from .gmwm import STATIONARY_TOL, pilot_start, solve_submodels, whitening
 from .layout import Layout
 from .starts import grid_starts
@@ -113,20 +113,8 @@ def model_wv_variances(difference_spectra, n: int, levels: int, eff: float = 1.0
     sum on the same grid, ``Var(nu_hat_j) = 2 (2 / N) sum_f K_j(f)^2 S_d(f)^2 / M_j / eff`` plus the
     f = 0 ordinate, without the J (J - 1) / 2 off-diagonal products, which the diagonal weighting
     never reads (a ninth of the flops at J = 18). Equal to that diagonal up to rounding."""
-    k_max = (n - 1) // 2
-    n_chunks = max(-(-k_max // chunk), 1)
-    k = jnp.arange(1, n_chunks * chunk + 1, dtype=jnp.float64).reshape(n_chunks, chunk)
+    k_max, k, kerns = kernel_chunks(n, levels, chunk)
     tau = scales(levels)
-
-    def kernels(k_c):
-        sf2 = jnp.square(jnp.sin(jnp.pi * (k_c / n)))
-        rows, sn2 = [], sf2
-        for _ in range(levels):  # sin^2(pi f m), m = 2^(j-1), by doubling (as model_wv_covariances)
-            rows.append(sn2)
-            sn2 = 4.0 * sn2 * (1.0 - sn2)
-        return jnp.square(jnp.stack(rows, axis=1) / sf2[:, None]) / (tau[None, :] ** 2)  # [chunk, J]
-
-    kerns = jax.vmap(kernels)(k)
 
     def body(acc, xs):
         k_c, kern = xs

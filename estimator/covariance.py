@@ -35,6 +35,30 @@ def model_wv_covariance(difference_spectrum, n: int, levels: int, eff: float = 1
     return 2.0 * c_mat / jnp.maximum(n_coef[:, None], n_coef[None, :]) / eff
 
 
+def kernel_chunks(n: int, levels: int, chunk: int):
+    """``(k_max, k, kerns)``: the frequency indices ``k = 1..`` in chunks of ``chunk`` ([n_chunks, chunk],
+    valid where ``k <= k_max = (N - 1) // 2``, strictly inside (0, 1/2) as
+    :func:`estimator.wavelet_variance.integrate_kernels`) and the kernels ``K_j(k / N) = |H_j|^2 /
+    (4 sin^2(pi f))`` of every chunk ([n_chunks, chunk, J]), shared by :func:`model_wv_covariances` and
+    :func:`estimator.bootstrap_fast.model_wv_variances`. The kernels of all chunks are formed first
+    (76 MB at N = 1e6): formed inside the scan's body, next to their products, the same values took
+    1.4x longer (64 models at N = 2^18)."""
+    k_max = (n - 1) // 2
+    n_chunks = max(-(-k_max // chunk), 1)
+    k = jnp.arange(1, n_chunks * chunk + 1, dtype=jnp.float64).reshape(n_chunks, chunk)
+    tau = scales(levels)
+
+    def kernels(k_c):
+        sf2 = jnp.square(jnp.sin(jnp.pi * (k_c / n)))
+        rows, sn2 = [], sf2
+        for _ in range(levels):  # sin^2(pi f m), m = 2^(j-1), by doubling (as integrate_kernels)
+            rows.append(sn2)
+            sn2 = 4.0 * sn2 * (1.0 - sn2)
+        return jnp.square(jnp.stack(rows, axis=1) / sf2[:, None]) / (tau[None, :] ** 2)  # [chunk, J]
+
+    return k_max, k, jax.vmap(kernels)(k)
+
+
 def model_wv_covariances(difference_spectra, n: int, levels: int, eff: float = 1.0, chunk: int = 2**13):
     """:func:`model_wv_covariance` of ``C`` models at once, shape (C, J, J): ``difference_spectra(f)``
     gives the C difference spectra at the frequencies ``f``, shape (C, len(f)).
@@ -53,23 +77,9 @@ def model_wv_covariances(difference_spectra, n: int, levels: int, eff: float = 1
     one-model sum's own rounding level). Measured on 64 models at N = 1e5 on the 2-core CPU: 5x
     faster than 64 one-model sums in vmapped groups of 8 (``/tmp`` experiment, loaded machine)."""
     n_grid = n
-    k_max = (n_grid - 1) // 2  # strictly inside (0, 1/2), as estimator.wavelet_variance.integrate_kernels
-    n_chunks = max(-(-k_max // chunk), 1)
-    k = jnp.arange(1, n_chunks * chunk + 1, dtype=jnp.float64).reshape(n_chunks, chunk)
+    k_max, k, kerns = kernel_chunks(n, levels, chunk)
     tau = scales(levels)
     iu, ju = jnp.triu_indices(levels)
-
-    def kernels(k_c):
-        sf2 = jnp.square(jnp.sin(jnp.pi * (k_c / n_grid)))
-        rows, sn2 = [], sf2
-        for _ in range(levels):  # sin^2(pi f m), m = 2^(j-1), by doubling (as integrate_kernels)
-            rows.append(sn2)
-            sn2 = 4.0 * sn2 * (1.0 - sn2)
-        return jnp.square(jnp.stack(rows, axis=1) / sf2[:, None]) / (tau[None, :] ** 2)  # [chunk, J]
-
-    # the kernels of all chunks first ([n_chunks, chunk, J], 76 MB at N = 1e6): formed inside the
-    # scan's body, next to their products, the same values took 1.4x longer (64 models at N = 2^18)
-    kerns = jax.vmap(kernels)(k)
 
     def body(acc, xs):
         k_c, kern = xs
