@@ -27,9 +27,17 @@ import jax.numpy as jnp
 
 MIN_N = 1 << 21
 """Series of at least this many samples take the blocked path (a shorter one fits in the cache)."""
-BLOCK = 1 << 15
-HALO_LEVELS = 12
-COLS = 16
+BLOCK = 1 << 13
+"""Samples per stage-1 block. Why 2^13 with a halo of 2^13 (twice the stage-1 work of 2^15 + 2^12):
+each of the 13 levels then touches arrays of 128 KiB that stay in the per-core L1/L2 cache, where
+XLA:CPU's reduce-window and sum run about twice as fast per sample as on the 288 KiB arrays of
+2^15 + 2^12; and stage 2 has 9 levels left instead of 10, at 2 ns per sample and level its dearer
+part. Measured in process CPU time at N = 1e7 (``validation/bench_wv_blocked.py``,
+``results/bench_wv_w5.md``): 0.77 of the time of (2^15, 2^12, 16)."""
+HALO_LEVELS = 13
+COLS = 64
+"""Stage-2 column group width: [N / 2^13, 64] float64 groups (about 620 KiB at N = 1e7), rows of
+512 bytes; 16 (the rows of 128 bytes of the earlier setting) was 1.2x slower, 256 1.15x."""
 
 
 def _shift_sum(s, lag: int, axis: int):
@@ -49,7 +57,7 @@ def blocked_sums(xc, levels: int, block: int = BLOCK, halo_levels: int = HALO_LE
     n = xc.shape[0]
     k = min(halo_levels, levels)
     halo = 1 << k
-    if block % halo or halo % cols:
+    if block % halo or (levels > k and halo % cols):  # cols matter only when stage 2 runs
         raise ValueError(f"block = {block} must be a multiple of 2^K = {halo}, and 2^K of cols = {cols}")
     n_blocks = -(-n // block)
     padded = jnp.pad(xc, (0, n_blocks * block + halo - n))
