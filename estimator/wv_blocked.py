@@ -13,9 +13,10 @@ which the squares ``(S_j - 2 S_{j-1})^2`` are added changes (block partial sums,
 2. Levels K+1..J: ``S_K`` is viewed as rows of ``R = 2^K`` samples, ``S_K[q R + r]``. The lag
    ``2^(j-1) = R 2^(j-K-1)`` then moves along the rows only, so each group of ``cols`` columns is an
    independent ``[N / R, cols]`` pyramid with row lags 1, 2, 4, ...; the groups are processed one at a
-   time, again in cache.
+   time, again in cache, each read in place (a strided slice of rows of ``8 cols`` bytes: copying
+   the groups out first, a transpose of all of ``S_K``, cost 0.3 of stage 2 at N = 1e7).
 
-About six passes over main memory in all, instead of six per level. Used by
+About four passes over main memory in all, instead of six per level. Used by
 :func:`estimator.wavelet_variance.wv_core` for the classic estimator at N >= :data:`MIN_N` (below
 that the full-length pyramid is kept, bit for bit); the sums are still float64.
 """
@@ -81,12 +82,12 @@ def blocked_sums(xc, levels: int, block: int = BLOCK, halo_levels: int = HALO_LE
     # stage 2: rows of R = 2^k (the shifts pad with zero rows, as the full-length pyramid pads with zeros)
     r = halo
     rows = n_blocks * block // r
-    groups = s_k.reshape(rows, r // cols, cols).transpose(1, 0, 2)  # [G, Q, cols]
+    mat = s_k.reshape(rows, r)  # each group is read in place (rows of cols * 8 bytes), not transposed out first
     q = jax.lax.iota(jnp.int32, rows)[:, None]
     c = jax.lax.iota(jnp.int32, cols)[None, :]
 
-    def stage2(args):
-        g, s = args
+    def stage2(g):
+        s = jax.lax.dynamic_slice(mat, (0, g * cols), (rows, cols))
         t = q * r + g * cols + c  # the time index of each entry
         sums = []
         for j in range(k + 1, levels + 1):
@@ -96,5 +97,5 @@ def blocked_sums(xc, levels: int, block: int = BLOCK, halo_levels: int = HALO_LE
             s = s_next
         return jnp.stack(sums)
 
-    sums2 = jax.lax.map(stage2, (jnp.arange(r // cols), groups))
+    sums2 = jax.lax.map(stage2, jnp.arange(r // cols))
     return jnp.concatenate([jnp.stack(total), jnp.sum(sums2, axis=0)])
