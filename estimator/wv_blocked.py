@@ -32,8 +32,8 @@ BLOCK = 1 << 13
 """Samples per stage-1 block. Why 2^13 with a halo of 2^13 (twice the stage-1 work of 2^15 + 2^12):
 each of the 13 levels then touches arrays of 128 KiB that stay in the per-core L1/L2 cache, where
 XLA:CPU's reduce-window and sum run about twice as fast per sample as on the 288 KiB arrays of
-2^15 + 2^12; and stage 2 has 9 levels left instead of 10, at 2 ns per sample and level its dearer
-part. Measured in process CPU time at N = 1e7 (``validation/bench_wv_blocked.py``,
+2^15 + 2^12; and stage 2 has 9 levels left instead of 10, at 1.5-2 ns per sample and level its
+dearer part. Measured in process CPU time at N = 1e7 (``validation/bench_wv_blocked.py``,
 ``results/bench_wv_w5.md``): 0.77 of the time of (2^15, 2^12, 16)."""
 HALO_LEVELS = 13
 COLS = 64

@@ -6,6 +6,9 @@ Also reports accuracy on the stress series of the issue (an accelerometer at 9.8
 float32 pyramid against the float64 one.
 
     python -m validation.bench_wv [--sizes 1000000 10000000] [--out results/bench_wv.md]
+
+The source of truth for issue 18's aim 3 (5x AllanTools, 2x of one read, at 1e7) is
+``validation.bench_wv_blocked`` (results/bench_wv_w5.md): it times only those rows, in wall and CPU time.
 """
 
 from __future__ import annotations
