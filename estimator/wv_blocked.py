@@ -29,7 +29,7 @@ import jax.numpy as jnp
 MIN_N = 1 << 21
 """Series of at least this many samples take the blocked path (a shorter one fits in the cache)."""
 BLOCK = 1 << 13
-"""Samples per stage-1 block. Why 2^13 with a halo of 2^13 (twice the stage-1 work of 2^15 + 2^12):
+"""Samples per stage-1 block. Why 2^13 with a halo of 2^13 (1.8x the stage-1 samples of 2^15 + 2^12):
 each of the 13 levels then touches arrays of 128 KiB that stay in the per-core L1/L2 cache, where
 XLA:CPU's reduce-window and sum run about twice as fast per sample as on the 288 KiB arrays of
 2^15 + 2^12; and stage 2 has 9 levels left instead of 10, at 1.5-2 ns per sample and level its
