@@ -17,6 +17,7 @@ accumulated in float64 even on the float32 path.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from functools import lru_cache, partial
 
 import equinox as eqx
@@ -307,9 +308,35 @@ def ci_factors(n: int, levels: int, eff: float) -> tuple[Array, Array]:
     They depend on the static N, J and efficiency only, so they are computed once, eagerly (also
     when called under ``jit``) and cached: the quantile's Newton steps each run an incomplete-gamma
     series loop, thousands of sequential iterations that cost little on a CPU but about a second
-    of kernel launches per fit on a GPU.
+    of kernel launches per fit on a GPU. Inside :func:`without_intervals`: NaN factors, nothing computed.
     """
+    if _NO_INTERVALS[0]:
+        nan = jnp.full(int(levels), jnp.nan)
+        return nan, nan
     return _ci_factors(int(n), int(levels), float(eff))
+
+
+_NO_INTERVALS = [0]
+
+
+@contextmanager
+def without_intervals():
+    """While active, :func:`ci_factors` gives NaN factors (so every :class:`WaveletVariance` made
+    meanwhile has NaN ``ci_low``/``ci_high``: "not computed") without computing the chi-square
+    quantiles. For a caller that never reads the WV's intervals: the one-shot ``gmwm fit``
+    (:mod:`faces.oneshot`; its JSON object and Summary hold no WV interval), whose fit program is
+    traced in a process with an empty compile cache. Why: the eager quantiles compile and run about
+    twenty small XLA programs there (``chi2_ppf``'s 60 Newton steps of an incomplete-gamma loop
+    among them), 1-1.5 s of CPU, a sixth of that process, for numbers nobody reads. Everything
+    else in the traced program is unchanged. On leaving, JAX's caches are cleared
+    (``jax.clear_caches``): the traces of inner ``jit`` functions made meanwhile hold the NaN
+    factors and must not serve a later call."""
+    _NO_INTERVALS[0] += 1
+    try:
+        yield
+    finally:
+        _NO_INTERVALS[0] -= 1
+        jax.clear_caches()
 
 
 @lru_cache(maxsize=1024)

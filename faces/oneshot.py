@@ -283,6 +283,7 @@ def _run_traced(args, values, options: dict, with_rho: bool, path: Path | None):
     from estimator.chain import honest_notes, lag_one_core
     from estimator.gmwm import fit as gmwm_fit
     from estimator.report import fit_object
+    from estimator.wavelet_variance import without_intervals
     from faces.fit_cmd import enable_compile_cache
     from faces.programs import fit_report, preload_lapack
 
@@ -311,7 +312,9 @@ def _run_traced(args, values, options: dict, with_rho: bool, path: Path | None):
     except Exception:  # another JAX without these internals: compile, run and store nothing
         path, captured = None, None
     try:
-        compiled = jax.jit(flat).lower(x, f).compile()
+        with without_intervals():  # the object holds no WV interval: no eager chi-square quantiles (see there)
+            lowered = jax.jit(flat).lower(x, f)
+        compiled = lowered.compile()
     finally:
         if captured is not None:
             captured.__exit__(None, None, None)
