@@ -277,6 +277,8 @@ def notes(obj: dict, freq: float, rho1_at, outs: list, n: int) -> dict:
 def _run_traced(args, values, options: dict, with_rho: bool, path: Path | None):
     """``(obj, result)``: the fit traced and compiled by JAX, its object made by the estimator's code;
     the entry written at ``path`` when the warm path's builder gives the same object."""
+    import gc
+
     import jax
     import numpy as np
 
@@ -311,11 +313,15 @@ def _run_traced(args, values, options: dict, with_rho: bool, path: Path | None):
         captured.__enter__()
     except Exception:  # another JAX without these internals: compile, run and store nothing
         path, captured = None, None
+    collect = gc.isenabled()
+    gc.disable()  # the trace makes ~1e6 short-lived objects and no cycle that matters: ~10% of it was the collector's
     try:
         with without_intervals():  # the object holds no WV interval: no eager chi-square quantiles (see there)
             lowered = jax.jit(flat).lower(x, f)
         compiled = lowered.compile()
     finally:
+        if collect:
+            gc.enable()
         if captured is not None:
             captured.__exit__(None, None, None)
     outs = compiled(x, f)

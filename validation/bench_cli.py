@@ -20,6 +20,11 @@ jax and the packages first: Python start, numpy, jax, estimator and faces, the p
 the CSV parse, the fit (program load, compile-cache hit, execution, and in the after tree the KF
 table and lag-one diagnostic inside the program) and the output.
 
+Per stage, empty cache: the real command once more in a fresh subprocess per variant with a new
+cache folder, timed by ``faces/cold_stage_timer.py`` (nested intervals: imports, the CSV parse, the
+trace, the eager ``ci_factors``, the lowering, XLA's compile of the fit program and of the small eager
+programs, the persistent cache's writes, the one-shot entry's store), with the programs XLA compiled.
+
 The R peer (``gmwm()`` of the R package through ``Rscript``, CSV read included) is not installed
 here: its figures are those measured on the same 2-core machine and quoted in issue 18 (4.9 s
 CPU, 4.9 s wall at 2^20 rows), unless ``--r-cpu`` / ``--r-wall`` give others.
@@ -101,6 +106,32 @@ def stage_run(file: Path, cache: Path, tree: Path, extra_path: str = "") -> dict
     return {"wall": wall, "cpu": cpu} | {k: res.get(k) for k in ("scipy.linalg", "tqdm", "ml_dtypes", "jax")}
 
 
+COLD_STAGE_TIMER = ROOT / "faces" / "cold_stage_timer.py"
+FIT_PROGRAMS = ("jit_flat", "jit__fit_one", "jit_fit_report", "jit_call_exported")  # as in faces/cold_stage_timer.py
+
+
+def cold_stage_run(file: Path, cache: Path, tree: Path, extra_path: str = "") -> dict:
+    """One fresh process of the real command with an empty cache folder ``cache``, timed stage by
+    stage (``faces/cold_stage_timer.py``: nested intervals, each to its innermost stage; XLA's
+    compiles of the fit program and of the small eager programs apart): per stage the wall and CPU
+    seconds, the programs XLA compiled, and the command's stdout."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (extra_path, str(tree)) if p), GMWM_CACHE_DIR=str(cache))
+    argv = [a.format(file=file) for a in COMMAND]
+    t_spawn = time.time()
+    proc = subprocess.run(
+        [sys.executable, "-P", str(COLD_STAGE_TIMER), *argv], cwd=tree, env=env, capture_output=True, text=True
+    )
+    if proc.returncode != 0:
+        raise RuntimeError(f"cold stage script failed: {proc.stderr[-2000:]}")
+    res = json.loads(proc.stdout.strip().splitlines()[-1])
+    wall = {"Python start (spawn to first line)": res["t_first"] - t_spawn}
+    cpu = {"Python start (spawn to first line)": float("nan")}
+    for label, w, c in res["rows"]:
+        if label != "end":
+            wall[label], cpu[label] = w, c
+    return {"wall": wall, "cpu": cpu, "compiles": res["compiles"], "stdout": res["stdout"]}
+
+
 def before_tree(spec: str, tmp: Path, name: str = "before") -> Path:
     """The folder ``spec``, or the git ref ``spec`` extracted into ``tmp / name``."""
     if Path(spec).is_dir():
@@ -151,8 +182,6 @@ def main(argv=None) -> str:
         outputs = {}
         for k, (tree, extra) in variants.items():  # warm-up: fills the caches
             outputs[k] = _run(tree, file, warm[k], extra)[2]
-        same_text = len(set(outputs.values())) == 1
-        same_json = all(json.loads(o) == json.loads(outputs["before"]) for o in outputs.values())
         times = {k: [] for k in variants}
         for _ in range(args.repeat):  # alternating, so that the machine's load falls on all alike
             for k, (tree, extra) in variants.items():
@@ -160,8 +189,16 @@ def main(argv=None) -> str:
         cold = {k: [] for k in variants}
         for i in range(args.cold_repeat):
             for k, (tree, extra) in variants.items():
-                cold[k].append(_run(tree, file, tmp / f"cold-{i}-{k.replace(' ', '_')}", extra)[:2])
+                w, c, out = _run(tree, file, tmp / f"cold-{i}-{k.replace(' ', '_')}", extra)
+                cold[k].append((w, c))
+                outputs[f"{k}, empty cache {i}"] = out
         stages = {k: stage_run(file, warm[k], tree, extra) for k, (tree, extra) in variants.items()}
+        cold_stages = {
+            k: cold_stage_run(file, tmp / f"cold-stages-{k.replace(' ', '_')}", tree, extra)
+            for k, (tree, extra) in variants.items()
+        }
+        same_text = len(set(outputs.values()) | {s["stdout"] for s in cold_stages.values()}) == 1
+        same_json = all(json.loads(o) == json.loads(outputs["before"]) for o in outputs.values())
 
     after_name = args.after if args.after != str(ROOT) else "this tree"
     med = lambda xs, i: statistics.median(x[i] for x in xs)  # noqa: E731
@@ -201,7 +238,8 @@ def main(argv=None) -> str:
             f"{ce_b / ce_a:.2f}x less CPU; its empty-cache CPU is {ce_a / c_a:.1f}x its warm CPU."
         )
     lines += [
-        f"- `--json` output identical in every variant: {'yes' if same_text else 'NO'} "
+        f"- `--json` output identical in every variant and run (warm, empty cache, the stage processes): "
+        f"{'yes' if same_text else 'NO'} "
         f"(as parsed JSON: {'yes' if same_json else 'NO'}).",
         "",
         "Per stage (one more fresh process each, warm cache, the real command timed at its own progress stages; "
@@ -222,6 +260,43 @@ def main(argv=None) -> str:
     tot_w = [sum(stages[k]["wall"].values()) for k in variants]
     tot_c = [sum(v for v in stages[k]["cpu"].values() if v == v) for k in variants]
     lines.append("| total | " + " | ".join(f"{v:.3f}" for v in tot_w + tot_c) + " |")
+    lines += [
+        "",
+        "Per stage, **empty cache** (one more fresh process each with a new cache folder, the real command timed "
+        "by `faces/cold_stage_timer.py`: nested intervals, each second given to the innermost stage open then, "
+        "so the rows add up; jax and the estimator imported first, as the command would import them):",
+        "",
+        "| stage | "
+        + " | ".join(f"{k} wall [s]" for k in variants)
+        + " | "
+        + " | ".join(f"{k} CPU [s]" for k in variants)
+        + " |",
+        "|---|" + "---:|" * (2 * len(variants)),
+    ]
+    names = list(dict.fromkeys(n for k in variants for n in cold_stages[k]["wall"]))
+    for name in names:
+        w = [cold_stages[k]["wall"].get(name, float("nan")) for k in variants]
+        c = [cold_stages[k]["cpu"].get(name, float("nan")) for k in variants]
+        lines.append(f"| {name} | " + " | ".join(f"{v:.3f}" if v == v else "-" for v in w + c) + " |")
+    tot_w = [sum(cold_stages[k]["wall"].values()) for k in variants]
+    tot_c = [sum(v for v in cold_stages[k]["cpu"].values() if v == v) for k in variants]
+    lines.append("| total | " + " | ".join(f"{v:.3f}" for v in tot_w + tot_c) + " |")
+    lines.append("")
+    for k in variants:
+        comp = cold_stages[k]["compiles"]
+        fit_c = sum(c for n, _, c in comp if n.startswith(FIT_PROGRAMS))
+        lines.append(
+            f"- {k}: XLA compiled {len(comp)} programs in this process, {sum(c for _, _, c in comp):.2f} s CPU "
+            f"({fit_c:.2f} s of it the fit program)."
+        )
+    warm_c, warm_w = med(times[list(variants)[-1]], 1), med(times[list(variants)[-1]], 0)
+    cold_c, cold_w = med(cold[list(variants)[-1]], 1), med(cold[list(variants)[-1]], 0)
+    lines.append(
+        f"- Aim (issue 18, aim 1, empty cache at most 3x the warm aims: 4.5 s wall, 4.8 s CPU): "
+        f"{list(variants)[-1]} {cold_w:.2f} s wall, {cold_c:.2f} s CPU "
+        f"({cold_w / warm_w:.1f}x / {cold_c / warm_c:.1f}x its warm median): "
+        f"{'met' if cold_w <= 4.5 and cold_c <= 4.8 else 'not met'} in this run."
+    )
     lines += [
         "",
         "Imported by the process: "
