@@ -4,6 +4,7 @@ same, and no trace made inside it serves a call made after it (JAX's caches)."""
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from estimator.wavelet_variance import ci_factors, wavelet_variance, without_intervals
 
@@ -46,3 +47,18 @@ def test_nested_and_restored_on_error():
     except RuntimeError:
         pass
     assert np.isfinite(np.asarray(ci_factors(100, 4, 1.0)[0])).all()
+
+
+def test_no_quantile_is_computed_inside(monkeypatch):
+    import sys
+
+    mod = sys.modules["estimator.wavelet_variance"]  # the package's attribute of that name is the function
+
+    def boom(*a, **k):
+        raise AssertionError("chi2_ppf called")
+
+    monkeypatch.setattr(mod, "chi2_ppf", boom)
+    with without_intervals():
+        jax.jit(wavelet_variance).lower(_series(777))  # a length no other test asked for
+    with pytest.raises(AssertionError, match="chi2_ppf called"):
+        ci_factors(777, 8, 1.0)  # outside: computed (here: the patched quantile)
