@@ -21,7 +21,9 @@ loaded the executable. Here the executable itself is stored, and a warm process 
   options (as JAX's cache does), called on the column (``batched_device_put``, no copy), and its
   outputs read by DLPack; :func:`object_from_outputs` builds the JSON object from them and
   :func:`notes` adds the diagnostics of ``estimator.chain.honest_notes``.
-- **cold** (:func:`_run_traced`): the program is traced and compiled by JAX once (``jax.jit``), run,
+- **cold** (:func:`_run_traced`): the program is traced (inside
+  ``estimator.wavelet_variance.without_intervals``: the WV intervals, which the object never holds, are
+  not computed, so no eager chi-square programs compile) and compiled by JAX once (``jax.jit``), run,
   and its outputs unflattened into the :class:`estimator.gmwm.GMWMFit`; the object is made by the
   estimator's own code (``estimator.report.fit_object``, ``estimator.chain.honest_notes``). The entry
   is written only when :func:`object_from_outputs` and :func:`notes` give that very object, byte for
