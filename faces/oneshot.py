@@ -21,7 +21,9 @@ loaded the executable. Here the executable itself is stored, and a warm process 
   options (as JAX's cache does), called on the column (``batched_device_put``, no copy), and its
   outputs read by DLPack; :func:`object_from_outputs` builds the JSON object from them and
   :func:`notes` adds the diagnostics of ``estimator.chain.honest_notes``.
-- **cold** (:func:`_run_traced`): the program is traced and compiled by JAX once (``jax.jit``), run,
+- **cold** (:func:`_run_traced`): the program is traced (inside
+  ``estimator.wavelet_variance.without_intervals``: the WV intervals, which the object never holds, are
+  not computed, so no eager chi-square programs compile) and compiled by JAX once (``jax.jit``), run,
   and its outputs unflattened into the :class:`estimator.gmwm.GMWMFit`; the object is made by the
   estimator's own code (``estimator.report.fit_object``, ``estimator.chain.honest_notes``). The entry
   is written only when :func:`object_from_outputs` and :func:`notes` give that very object, byte for
@@ -277,12 +279,15 @@ def notes(obj: dict, freq: float, rho1_at, outs: list, n: int) -> dict:
 def _run_traced(args, values, options: dict, with_rho: bool, path: Path | None):
     """``(obj, result)``: the fit traced and compiled by JAX, its object made by the estimator's code;
     the entry written at ``path`` when the warm path's builder gives the same object."""
+    import gc
+
     import jax
     import numpy as np
 
     from estimator.chain import honest_notes, lag_one_core
     from estimator.gmwm import fit as gmwm_fit
     from estimator.report import fit_object
+    from estimator.wavelet_variance import without_intervals
     from faces.fit_cmd import enable_compile_cache
     from faces.programs import fit_report, preload_lapack
 
@@ -310,9 +315,15 @@ def _run_traced(args, values, options: dict, with_rho: bool, path: Path | None):
         captured.__enter__()
     except Exception:  # another JAX without these internals: compile, run and store nothing
         path, captured = None, None
+    collect = gc.isenabled()
+    gc.disable()  # the trace makes ~1e6 short-lived objects and no cycle that matters: ~10% of it was the collector's
     try:
-        compiled = jax.jit(flat).lower(x, f).compile()
+        with without_intervals():  # the object holds no WV interval: no eager chi-square quantiles (see there)
+            lowered = jax.jit(flat).lower(x, f)
+        compiled = lowered.compile()
     finally:
+        if collect:
+            gc.enable()
         if captured is not None:
             captured.__exit__(None, None, None)
     outs = compiled(x, f)
