@@ -56,8 +56,9 @@ from jaxtyping import Array, ArrayLike, Bool, Float, PRNGKeyArray
 
 from sim.imu_models import NoiseModel, check_freq
 
+from .core import COV_FLOOR, at_boundary  # the single fit's covariance floor and boundary rule
 from .covariance import model_wv_covariance
-from .gmwm import BOUNDARY_SHARE, WEIGHTINGS, FitBase, solve_submodels, whitening
+from .gmwm import WEIGHTINGS, FitBase, solve_submodels, whitening
 from .gof import gof_p_value
 from .inference import (
     BOOTSTRAP_METHODS,
@@ -68,12 +69,10 @@ from .inference import (
     pinv_columns,
     simulate_wv,
 )
-from .layout import LOG_BETA_DT_RANGE, Layout, layout_of
+from .layout import Layout, layout_of
 from .starts import grid_starts
 from .wavelet_variance import WaveletVariance, check_levels, wavelet_variance, wv_from_nu
 
-COV_FLOOR = 1e-7
-"""The floor ``(COV_FLOOR nu_hat)^2`` on the variances of nu_hat, as in a single fit's weighting."""
 N_WORST = 3
 """How many scales ``worst_scales`` names per run."""
 ETA_MIN = 8.0
@@ -187,18 +186,6 @@ def agreement(jac, resid, whiten, cov, sizes: tuple[int, ...], keep):
     return jnp.stack(q), p, jnp.stack(h), q_s, p_s, h_s, z, p_sum
 
 
-def _boundary(layout: Layout, u, comp_wv):
-    """As a single fit: a share of the fitted WV below ``BOUNDARY_SHARE`` at every scale, or a GM
-    correlation time at its clamp."""
-    share = jnp.max(comp_wv / jnp.sum(comp_wv, axis=0)[None, :], axis=1)
-    edge = share < BOUNDARY_SHARE
-    if layout.gm:
-        lb = u[jnp.asarray(layout.gm_log_beta_dt)]
-        gm_edge = (lb <= LOG_BETA_DT_RANGE[0] + 1e-9) | (lb >= LOG_BETA_DT_RANGE[1] - 1e-9)
-        edge = edge.at[jnp.asarray(layout.gm)].set(edge[jnp.asarray(layout.gm)] | gm_edge)
-    return edge
-
-
 class JointFit(FitBase):
     """One model fitted to several recordings (:func:`fit_replicates`): the attributes of
     :class:`estimator.gmwm.FitBase` on the stacked scales (``run_slices``; ``objective`` the joint
@@ -310,7 +297,7 @@ def _finish(core, whiten, cov, wvs, layout: Layout, freq, weighting: str) -> Joi
         effective_dof=h,
         converged=core.converged[-1],
         num_steps=core.num_steps[-1],
-        at_boundary=_boundary(layout, u, comp_wv),
+        at_boundary=at_boundary(layout, u, comp_wv),  # a single fit's rule (CLAMP_TOL, BOUNDARY_SHARE)
         theoretical_wv=total,
         component_wv=comp_wv,
         residual_z=z,
