@@ -1,6 +1,55 @@
+import os
+import shutil
+import tempfile
+
+import jax
 import pytest
 
 from sim.imu_models import x64  # noqa: F401  (the project's one float64 switch)
+
+COMPILE_CACHE = "GMWM_TEST_COMPILE_CACHE"
+"""The environment variable naming the session's JAX persistent compilation cache (see
+:func:`pytest_configure`): unset, a fresh temporary folder per session (removed at its end); a path,
+that folder (kept: a developer's reruns then load instead of compiling); ``0``, no shared cache."""
+_OWNED = pytest.StashKey[str]()  # the folder this process made (and removes at the end)
+
+
+def pytest_configure(config):
+    """One JAX persistent compilation cache for the whole session, shared by the xdist workers (they
+    inherit the variable that the controller sets here, before it starts them): a program that two
+    workers, or two modules, compile alike (the same HLO: same shapes, static arguments and code) is
+    compiled once and loaded the second time. On 2 cores most of the suite's time is XLA compiling
+    (``gmwm fit --ci asymptotic`` of WN+GM+RW at N = 4096: about 45 s of CPU cold). The executables are
+    XLA's own, so a loaded program computes exactly what the compiled one does. The folder is set and
+    the cache opened before any test runs, so a CLI test's own ``$GMWM_CACHE_DIR`` (which JAX reads
+    only once per process) cannot move it."""
+    path = os.environ.get(COMPILE_CACHE)
+    if path == "0":
+        return
+    if not path:
+        path = tempfile.mkdtemp(prefix="gmwm-test-jax-")
+        os.environ[COMPILE_CACHE] = path
+        config.stash[_OWNED] = path
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.jit(lambda x: x + 1.0).lower(1.0).compile()  # opens the cache now, at this folder
+
+
+def pytest_unconfigure(config):
+    path = config.stash.get(_OWNED, None)
+    if path is not None:
+        shutil.rmtree(path, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def wn_rw_series():
+    """The series of the "wn-rw-4096" work unit (SHARED below): WN+RW at 100 Hz, both ``sqrt_q`` 1e-2,
+    N = 4096, key 0. One definition, so that the unit's modules fit the very same data (and so the
+    same compiled programs); ``tests/faces/conftest.py`` writes it as a CSV (``series_file``)."""
+    from sim.imu_models import NoiseModel
+
+    model = NoiseModel.from_continuous("WN+RW", [{"sqrt_q": 1e-2}, {"sqrt_q": 1e-2}], 100.0)
+    return model.simulate(jax.random.key(0), 4096)
+
 
 # How `pytest -n auto --dist loadscope` (pyproject.toml) hands the suite to its workers. Each worker
 # is one process with its own compiled programs, and a test module's first call of a program pays
@@ -9,18 +58,25 @@ from sim.imu_models import x64  # noqa: F401  (the project's one float64 switch)
 # Modules that fit the same models to the same series length (WN+RW at 100 Hz, N = 4096, key 0: the
 # "shared compiled functions" of their fixtures) are one work unit, so that they run in one process
 # and compile once; under plain loadscope each module went to whichever worker was free, and compiled
-# them again. With `-n 0` nothing changes.
-SHARED = dict.fromkeys(
-    [
+# them again. With `-n 0` nothing changes. "quick-study": the quick study's regression test and the
+# restatement of its shipped figures both compute the CRLB of its WN+GM+RW model (one program for every
+# N and rate, about 20 s to compile on 2 cores).
+UNITS = {
+    "wn-rw-4096": [
         "tests/estimator/test_selection.py",
         "tests/estimator/test_criteria.py",
         "tests/faces/test_select_cli.py",
         "tests/faces/test_report_pin.py",
         "tests/faces/test_mle_cli.py",
         "tests/faces/test_cli.py",
+        "tests/faces/test_select_progress.py",
     ],
-    "wn-rw-4096",
-)
+    "quick-study": [
+        "tests/validation/test_regression.py",
+        "tests/validation/test_study_crlb.py",
+    ],
+}
+SHARED = {module: unit for unit, modules in UNITS.items() for module in modules}
 
 
 def work_unit(nodeid: str) -> str:

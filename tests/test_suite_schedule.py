@@ -12,8 +12,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_shared_modules_are_one_unit_and_others_their_module_or_class():
-    shared = {conftest.work_unit(f"{m}::test_x[a-b]") for m in conftest.SHARED}
-    assert shared == {"wn-rw-4096"}
+    for unit, modules in conftest.UNITS.items():
+        assert {conftest.work_unit(f"{m}::test_x[a-b]") for m in modules} == {unit}
+    assert sum(map(len, conftest.UNITS.values())) == len(conftest.SHARED)  # a module in one unit only
     assert conftest.work_unit("tests/test_house.py::test_x[1]") == "tests/test_house.py"
     assert conftest.work_unit("tests/sim/test_x.py::TestY::test_z") == "tests/sim/test_x.py::TestY"
 

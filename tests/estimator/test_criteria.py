@@ -19,15 +19,8 @@ from estimator.criteria import (
     rw_in_disguise,
 )
 from estimator.selection import select
-from sim.imu_models import NoiseModel
 
 CANDIDATES = ["WN", "RW", "QN", "WN+RW", "QN+RW", "WN+QN+RW"]
-
-
-@pytest.fixture(scope="module")
-def wn_rw_series():  # the series of tests/estimator/test_selection.py (shared compiled functions)
-    model = NoiseModel.from_continuous("WN+RW", [{"sqrt_q": 1e-2}, {"sqrt_q": 1e-2}], 100.0)
-    return model.simulate(jax.random.key(0), 4096)
 
 
 def test_prices_are_the_closed_forms():

@@ -53,12 +53,6 @@ def test_optimism_is_2p_for_the_efficient_weighting_at_an_exact_fit():
     assert float(tr) == pytest.approx(4.0, abs=1e-8)
 
 
-@pytest.fixture(scope="module")
-def wn_rw_series():
-    model = NoiseModel.from_continuous("WN+RW", [{"sqrt_q": 1e-2}, {"sqrt_q": 1e-2}], 100.0)
-    return model.simulate(jax.random.key(0), 4096)
-
-
 def test_selection_rules_and_determinism(wn_rw_series):
     """On WN+RW data: the ranking is reproducible; the penalty is the optimism except for dominated candidates; no candidate
     with more parameters and a strictly larger objective than another has a smaller WIC; WN alone

@@ -14,26 +14,14 @@ import math
 import os
 from pathlib import Path
 
-import jax
 import pytest
 
 from faces.cli import main
-from sim.imu_models import NoiseModel
 
 GOLDEN = Path(__file__).parent.parent / "golden" / "cli_report.json"
 CANDIDATES = "WN,RW,QN,WN+RW,QN+RW,WN+QN+RW"
 REL = 1e-12
 WIC = ["--criterion", "asymptotic"]  # the pin is of the WIC; the default criterion (hq) is tested in test_criteria.py
-
-
-@pytest.fixture(scope="module")
-def series_file(tmp_path_factory):
-    # the series of tests/faces/test_select_cli.py (shared compiled functions)
-    model = NoiseModel.from_continuous("WN+RW", [{"sqrt_q": 1e-2}, {"sqrt_q": 1e-2}], 100.0)
-    x = model.simulate(jax.random.key(0), 4096)
-    f = tmp_path_factory.mktemp("data") / "gyro.csv"
-    f.write_text("gyro\n" + "\n".join(f"{float(v):.17e}" for v in x) + "\n")
-    return f
 
 
 def _run(capsys, argv):

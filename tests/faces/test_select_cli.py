@@ -2,23 +2,11 @@
 
 import json
 
-import jax
 import pytest
 
 from faces.cli import main
-from sim.imu_models import NoiseModel
 
 CANDIDATES = "WN,RW,QN,WN+RW,QN+RW,WN+QN+RW"
-
-
-@pytest.fixture(scope="module")
-def series_file(tmp_path_factory):
-    # the same series as tests/estimator/test_selection.py (shared compiled functions)
-    model = NoiseModel.from_continuous("WN+RW", [{"sqrt_q": 1e-2}, {"sqrt_q": 1e-2}], 100.0)
-    x = model.simulate(jax.random.key(0), 4096)
-    f = tmp_path_factory.mktemp("data") / "gyro.csv"
-    f.write_text("gyro\n" + "\n".join(f"{float(v):.17e}" for v in x) + "\n")
-    return f
 
 
 def test_select_json_and_out(series_file, tmp_path, capsys):

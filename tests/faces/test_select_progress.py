@@ -3,22 +3,9 @@ stdout (the JSON) clean; off a terminal it draws nothing."""
 
 import json
 
-import jax
-import pytest
-
 from faces.cli import main
-from sim.imu_models import NoiseModel
 
 CANDIDATES = "WN,RW,QN,WN+RW,QN+RW,WN+QN+RW"  # tests/faces/test_select_cli.py's (shared compiled functions)
-
-
-@pytest.fixture(scope="module")
-def series_file(tmp_path_factory):
-    model = NoiseModel.from_continuous("WN+RW", [{"sqrt_q": 1e-2}, {"sqrt_q": 1e-2}], 100.0)
-    x = model.simulate(jax.random.key(0), 4096)
-    f = tmp_path_factory.mktemp("data") / "gyro.csv"
-    f.write_text("gyro\n" + "\n".join(f"{float(v):.17e}" for v in x) + "\n")
-    return f
 
 
 def _select(series_file):
