@@ -1,6 +1,5 @@
 import os
-import shutil
-import tempfile
+from pathlib import Path
 
 import jax
 import pytest
@@ -9,35 +8,28 @@ from sim.imu_models import x64  # noqa: F401  (the project's one float64 switch)
 
 COMPILE_CACHE = "GMWM_TEST_COMPILE_CACHE"
 """The environment variable naming the session's JAX persistent compilation cache (see
-:func:`pytest_configure`): unset, a fresh temporary folder per session (removed at its end); a path,
-that folder (kept: a developer's reruns then load instead of compiling); ``0``, no shared cache."""
-_OWNED = pytest.StashKey[str]()  # the folder this process made (and removes at the end)
+:func:`pytest_configure`): unset, the folder of ``gmwm``'s own cache (``$GMWM_CACHE_DIR``, default
+``~/.cache/gmwm/jax``, as :func:`faces.fit_cmd.enable_compile_cache`); a path, that folder (a fresh one
+gives a cold run); ``0``, none."""
 
 
 def pytest_configure(config):
-    """One JAX persistent compilation cache for the whole session, shared by the xdist workers (they
-    inherit the variable that the controller sets here, before it starts them): a program that two
-    workers, or two modules, compile alike (the same HLO: same shapes, static arguments and code) is
-    compiled once and loaded the second time. On 2 cores most of the suite's time is XLA compiling
-    (``gmwm fit --ci asymptotic`` of WN+GM+RW at N = 4096: about 45 s of CPU cold). The executables are
-    XLA's own, so a loaded program computes exactly what the compiled one does. The folder is set and
-    the cache opened before any test runs, so a CLI test's own ``$GMWM_CACHE_DIR`` (which JAX reads
-    only once per process) cannot move it."""
+    """One JAX persistent compilation cache for the whole session, opened in every process (the
+    controller and each xdist worker) before any test runs: a program that two workers, or two modules,
+    compile alike (the same HLO: shapes, static arguments and code; not file paths) is compiled once
+    and loaded the second time. On 2 cores most of the suite's time is XLA compiling (``gmwm fit --ci
+    asymptotic`` of WN+GM+RW at N = 4096: about 45 s of CPU cold). Before, a worker used the cache only
+    from its first in-process ``gmwm`` call on (``enable_compile_cache``), and so only for what came
+    after it. The executables are XLA's own: a loaded program computes exactly what the compiled one
+    does. Opened here, the folder cannot move later (JAX opens its cache once per process), so a CLI
+    test's own ``$GMWM_CACHE_DIR`` changes only where ``gmwm`` keeps its programs."""
     path = os.environ.get(COMPILE_CACHE)
     if path == "0":
         return
     if not path:
-        path = tempfile.mkdtemp(prefix="gmwm-test-jax-")
-        os.environ[COMPILE_CACHE] = path
-        config.stash[_OWNED] = path
+        path = os.environ.get("GMWM_CACHE_DIR") or str(Path.home() / ".cache" / "gmwm" / "jax")
     jax.config.update("jax_compilation_cache_dir", path)
     jax.jit(lambda x: x + 1.0).lower(1.0).compile()  # opens the cache now, at this folder
-
-
-def pytest_unconfigure(config):
-    path = config.stash.get(_OWNED, None)
-    if path is not None:
-        shutil.rmtree(path, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
