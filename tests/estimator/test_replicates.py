@@ -192,3 +192,14 @@ def test_agreement_uses_the_covariance_at_the_joint_fit(joint):
         np.testing.assert_allclose(res.run_objective[i], q, rtol=1e-9)
         np.testing.assert_allclose(res.run_p_value[i], p, rtol=1e-5)
     np.testing.assert_allclose(res.agreement_p_value, min(1.0, 3 * float(np.min(res.run_p_value))), rtol=1e-12)
+
+
+def test_joint_boundary_flags_are_the_single_fit_rule(joint):
+    """The joint fit flags components by a single fit's rule (estimator.core.at_boundary: share and
+    CLAMP_TOL), on the stacked scales (tests/estimator/test_replicates_boundary.py checks the rule)."""
+    from estimator.core import at_boundary
+    from estimator.layout import layout_of
+
+    _, res = joint
+    want = at_boundary(layout_of("WN+RW"), res.u, res.component_wv)
+    np.testing.assert_array_equal(np.asarray(res.at_boundary), np.asarray(want))
