@@ -6,6 +6,7 @@ non-converged fits grows beyond its binomial noise. After a reviewed change that
 figures, regenerate with ``python -m validation.regression --update``.
 """
 
+import dataclasses
 import json
 
 from validation.regression import GOLDEN, compare, golden_summary
@@ -13,7 +14,10 @@ from validation.study import load_study, run_study
 
 
 def test_quick_study_has_not_regressed():
-    res = run_study(load_study("quick"))
+    # Without the per-replication intervals: neither the golden summary nor the recovery check reads them,
+    # and their compile was about 40 s of CPU of this test's ~100 s (tests/validation/test_study_intervals.py
+    # runs that branch of run_frequency); the estimates are the same fits.
+    res = run_study(dataclasses.replace(load_study("quick"), intervals=False))
     problems = compare(golden_summary(res), json.loads(GOLDEN.read_text()))
     assert not problems, "\n".join(problems)
     assert res.passed, "the quick study's recovery check failed"
