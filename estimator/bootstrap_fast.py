@@ -97,6 +97,137 @@ def simulate_blocked(model: NoiseModel, key, n: int):
     return sum(out)
 
 
+INNOVATION_CHUNK = 4096
+"""Riccati steps per chunk of :func:`innovation_gains` (the recursion stops once a chunk ends converged)."""
+INNOVATION_SAMPLES_PER_CHUNK = 2**20
+"""Series simulated at a time by :func:`simulate_wv_innovations` (``max(1, this // N)``, vmapped inside a
+``lax.map``): at N = 1e6 one series at a time, which measured ~10% less CPU than 8 vmapped."""
+RICCATI_RTOL = 1e-14
+"""The Riccati recursion counts as converged when a step moves ``P`` by at most this, relative."""
+
+
+def state_space(model: NoiseModel):
+    """The WN + GM + RW part of ``model`` as a linear Gaussian state space, or None.
+
+    States ``s = (g_1, ..., g_m, r)`` (each GM, and the sum of the RWs), observed as
+    ``x_k = H s_k + w_k`` with ``H = (1, ..., 1)`` and ``w_k ~ N(0, r2)`` (``r2``: the sum of the WN
+    ``sigma2``); ``s_{k+1} = F s_k + q_k``, ``F = diag(phi_1, ..., phi_m, 1)``, ``q_k ~ N(0, diag(Q))``
+    with ``Q = (sigma2_1, ..., sigma2_m, gamma2)``; ``s_0 ~ N(0, diag(P0))``, ``P0`` the GM stationary
+    variances and 0 for the walk (``r_0 = 0``, as :class:`sim.imu_models.RandomWalk`).
+
+    Returns ``(f, beta_dt, q, p0, r2, others)`` (``beta_dt = -log f``, 0 for the walk; ``others``: the
+    remaining components, simulated by their own ``simulate``), or None where the innovations form
+    does not apply: no WN term (``r2 > 0`` keeps every innovation variance positive), no GM or RW
+    term, or a batched parameter.
+    """
+    f, beta, q, p0, r2, rw, others = [], [], [], [], [], [], []
+    for c in model.components:
+        shapes = [math.prod(jnp.shape(getattr(c, a))) for a in ("sigma2", "phi", "gamma2") if hasattr(c, a)]
+        if any(s != 1 for s in shapes):
+            return None
+        if c.kind == "WN":
+            r2.append(c.sigma2)
+        elif c.kind == "GM":
+            f.append(c.phi)
+            beta.append(c.beta_dt)
+            q.append(c.sigma2)
+            p0.append(c.stationary_variance)
+        elif c.kind == "RW":
+            rw.append(c.gamma2)
+        else:
+            others.append(c)
+    if not r2 or not (f or rw):
+        return None
+    if rw:
+        f.append(jnp.ones(()))
+        beta.append(jnp.zeros(()))
+        q.append(sum(rw))
+        p0.append(jnp.zeros(()))
+    arr = [jnp.stack([jnp.asarray(v, jnp.float64).reshape(()) for v in a]) for a in (f, beta, q, p0)]
+    return (*arr, jnp.asarray(sum(r2), jnp.float64).reshape(()), tuple(others))
+
+
+def innovation_gains(f, q, p0, r2, n: int, chunk: int = INNOVATION_CHUNK):
+    """The Kalman filter of :func:`state_space` run on its covariances only (no data): for k < n,
+
+        S_k = H P_k H^T + r2,   K_k = P_k H^T / S_k,
+        P_k^+ = (I - K_k H) P_k (I - K_k H)^T + r2 K_k K_k^T   (Joseph form),
+        P_{k+1} = F P_k^+ F^T + diag(Q),   P_0 = diag(P0).
+
+    Returns ``sqrt_s`` [n] (``sqrt(S_k)``) and ``coef`` [n, d] (``F K_k sqrt(S_k)``). They depend on
+    the model only, not on the draws, so one recursion serves every replication. It runs in chunks
+    of ``chunk`` steps and stops after the first chunk whose last step moves ``P`` by at most
+    :data:`RICCATI_RTOL` (relative): the steady state, whose values fill the rest."""
+    d = f.shape[0]
+    m = -(-n // chunk)
+
+    def step(p, _):
+        h = jnp.sum(p, axis=1)  # P H^T
+        s = jnp.sum(h) + r2
+        k = h / s
+        a = jnp.eye(d) - k[:, None]
+        p_plus = a @ p @ a.T + r2 * jnp.outer(k, k)
+        p_next = f[:, None] * p_plus * f[None, :] + jnp.diag(q)
+        root = jnp.sqrt(s)
+        return p_next, (root, f * k * root, p_next)
+
+    def body(state):
+        i, p, _, roots, coefs = state
+        p_end, (root, coef, ps) = jax.lax.scan(step, p, None, length=chunk)
+        roots = jax.lax.dynamic_update_slice(roots, root, (i * chunk,))
+        coefs = jax.lax.dynamic_update_slice(coefs, coef, (i * chunk, jnp.int32(0)))
+        moved = jnp.max(jnp.abs(ps[-1] - ps[-2])) <= RICCATI_RTOL * jnp.max(jnp.abs(ps[-1]))
+        return i + 1, p_end, moved, roots, coefs
+
+    init = (jnp.int32(0), jnp.diag(p0), jnp.bool_(False), jnp.zeros(m * chunk), jnp.zeros((m * chunk, d)))
+    i, _, _, roots, coefs = jax.lax.while_loop(lambda s: (s[0] < m) & ~s[2], body, init)
+    last = i * chunk - 1
+    idx = jnp.arange(m * chunk)
+    roots = jnp.where(idx > last, roots[last], roots)
+    coefs = jnp.where((idx > last)[:, None], coefs[last], coefs)
+    return roots[:n], coefs[:n]
+
+
+def simulate_innovations(space, gains, key, n: int):
+    """One series of the model of :func:`state_space` from its innovations: ``e_k ~ N(0, 1)``,
+
+        x_k = H m_k + sqrt(S_k) e_k,   m_{k+1} = F (m_k + K_k sqrt(S_k) e_k),   m_0 = 0,
+
+    with ``m_k = E[s_k | x_0..x_{k-1}]`` and ``(sqrt_s, coef) = gains`` (:func:`innovation_gains`).
+    This is the factorisation ``p(x) = prod_k p(x_k | x_<k)`` of the same Gaussian law as
+    :meth:`NoiseModel.simulate` (exact, not an approximation), from ``n`` normals instead of one
+    per sample and component (``3 n`` for WN+GM+RW): the normal draws were most of a bootstrap's
+    CPU time. The draws differ from ``simulate``'s. Each coordinate of ``m`` is an AR(1)
+    recurrence (``F`` is diagonal), by blocks (:func:`ar1_recurrence`). Other components (QN, ...)
+    are added from their own ``simulate``."""
+    f, beta, _, _, _, others = space
+    sqrt_s, coef = gains
+    keys = jax.random.split(key, 1 + len(others))
+    e = jax.random.normal(keys[0], (n,), dtype=jnp.float64)
+    y = jax.vmap(ar1_recurrence)(coef.T * e, f, beta)  # y_k = f y_{k-1} + coef_k e_k;  m_k = y_{k-1}
+    x = sqrt_s * e + jnp.concatenate([jnp.zeros(1), jnp.sum(y, axis=0)[:-1]])
+    return x + sum((c.simulate(k, n) for c, k in zip(others, keys[1:], strict=True)), jnp.zeros(n))
+
+
+def simulate_wv_innovations(model: NoiseModel, keys, n: int, levels: int, robust: bool, c, blocked=None):
+    """The wavelet variances of ``len(keys)`` series of ``n`` samples from ``model`` by
+    :func:`simulate_innovations` (the same law as :func:`simulate_wv_blocked`, other draws), or by
+    :func:`simulate_wv_blocked` where :func:`state_space` does not apply. ``blocked``: as
+    :func:`estimator.wavelet_variance.wv_core`."""
+    space = state_space(model)
+    if space is None:
+        return simulate_wv_blocked(model, keys, n, levels, robust, c)
+    f, _, q, p0, r2, _ = space
+    gains = innovation_gains(f, q, p0, r2, n)
+
+    def one(k):
+        return wv_core(simulate_innovations(space, gains, k, n), levels, robust, c, jnp.float64, blocked)
+
+    # one series at a time: on the CPU a vmapped chunk of series was ~10% slower (memory traffic)
+    chunk = max(1, min(keys.shape[0], INNOVATION_SAMPLES_PER_CHUNK // n))
+    return jax.lax.map(one, keys, batch_size=chunk if chunk > 1 else None)
+
+
 def simulate_wv_blocked(model: NoiseModel, keys, n: int, levels: int, robust: bool, c):
     """The wavelet variances of ``len(keys)`` series of ``n`` samples (:func:`simulate_blocked`),
     as :func:`estimator.inference.simulate_wv` (same draws; equal up to rounding)."""

@@ -559,9 +559,9 @@ def bootstrap_core(key, u, freq, c, layout, weighting, n, levels, robust, eff, b
     keys = jax.random.split(key, b)
     tau = scales(levels)
     if fast and layout.chain is None and layout.first_level == 1:
-        from .bootstrap_fast import simulate_wv_blocked, warm_refit
+        from .bootstrap_fast import simulate_wv_innovations, warm_refit
 
-        nu_star = simulate_wv_blocked(model, keys, n, levels, robust, c)
+        nu_star = simulate_wv_innovations(model, keys, n, levels, robust, c)
         size = refit_batch_size(b)
         u_star, obj, conv, _ = warm_refit(nu_star, u, tau, layout, weighting, n, eff, n_starts, max_steps, rtol, size)
         l_est, l_kf = jax.vmap(lambda v: links(layout, v, freq))(u_star)
