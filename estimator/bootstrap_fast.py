@@ -1,7 +1,18 @@
-"""The fast path of the parametric bootstrap (:func:`estimator.inference.bootstrap`): the same
-simulated series, a cheaper way to the same refits.
+"""The fast path of the parametric bootstrap (:func:`estimator.inference.bootstrap`): series of
+the same law drawn more cheaply, a cheaper way to the same refits.
 
-Simulation (:func:`simulate_wv_blocked`). Each replication's series is the model's own draw
+Simulation, innovations form (:func:`simulate_wv_innovations`, used where the model has a WN term
+and a GM or RW term). The WN + GM + RW part is a linear Gaussian state space, and its law
+factorises as ``p(x) = prod_k p(x_k | x_<k)``, each factor ``N(H m_k, S_k)`` with the Kalman
+filter's predicted mean ``m_k`` and innovation variance ``S_k``. Those variances and gains depend on
+the model only (:func:`innovation_gains`: one Riccati recursion per bootstrap, stopped at its
+steady state), so each series needs one normal per sample and two AR(1) recurrences
+(:func:`simulate_innovations`), instead of one normal per sample and component: at N = 1e6 the
+threefry normals were most of a bootstrap's CPU time. The law is exact (tested against the
+closed-form covariance); the draws are not those of :meth:`NoiseModel.simulate`.
+
+Simulation, components' own draws (:func:`simulate_wv_blocked`, the fallback). Each replication's series is
+the model's own draw
 (:meth:`sim.imu_models.NoiseModel.simulate`: one subkey per component, the same normal draws),
 but the two recurrences that dominated the CPU time after the draws are computed by blocks:
 

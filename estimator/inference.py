@@ -552,8 +552,9 @@ def fits_of_wv(
     static_argnames=("layout", "weighting", "n", "levels", "robust", "eff", "b", "n_starts", "max_steps", "rtol", "fast"),
 )
 def bootstrap_core(key, u, freq, c, layout, weighting, n, levels, robust, eff, b, n_starts, max_steps, rtol, fast=True):
-    """The B replications: simulate, WV, refit. ``fast`` (default): the same draws with the blocked
-    recurrences, and the refits warm-started at ``u`` with the full estimator as fallback
+    """The B replications: simulate, WV, refit. ``fast`` (default): the series in the innovations
+    form where it applies (the same law, other draws; else the same draws with the blocked
+    recurrences), and the refits warm-started at ``u`` with the full estimator as fallback
     (:mod:`estimator.bootstrap_fast`); ``fast=False``: every refit by the full estimator."""
     model = NoiseModel(layout.components(u))
     keys = jax.random.split(key, b)
@@ -616,7 +617,9 @@ def bootstrap(
     ``fast`` (default): each refit is one Levenberg-Marquardt run of the full model from the fit,
     under the replication's own pilot weighting, with the full estimator (every start) where that
     run does not converge or a grid start does better (:mod:`estimator.bootstrap_fast`); the series
-    are the same draws. ``fast=False``: every refit by the full estimator.
+    of a WN + GM + RW model (QN etc. added from their own draws) are drawn in the innovations form,
+    one normal per sample (the same Gaussian law as ``res.model.simulate``, other draws).
+    ``fast=False``: the components' own draws, every refit by the full estimator.
 
     ``method``: ``"normal"`` (``l_hat -/+ z sd*``, default), ``"percentile"`` (the quantiles of
     ``l*``) or ``"basic"`` (``2 l_hat - q*``), on the link scale.

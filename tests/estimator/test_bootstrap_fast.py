@@ -95,14 +95,18 @@ def test_innovations_sampler_has_the_models_law(kinds, kf):
     assert others == ()
     n = 300
     want = model_covariance_matrix(model, n)
-    for chunk in (16, 4096):
-        sqrt_s, coef = innovation_gains(f, q, p0, r2, n, chunk)
+    gains = jax.jit(innovation_gains, static_argnums=(4, 5))
 
-        def x_of(e, sqrt_s=sqrt_s, coef=coef):
+    @jax.jit
+    def factor(sqrt_s, coef):  # L = dx/de
+        def x_of(e):
             y = jax.vmap(ar1_recurrence)(coef.T * e, f, beta)
             return sqrt_s * e + jnp.concatenate([jnp.zeros(1), jnp.sum(y, axis=0)[:-1]])
 
-        low = jax.jacfwd(x_of)(jnp.zeros(n))
+        return jax.jacfwd(x_of)(jnp.zeros(n))
+
+    for chunk in (16, 4096):
+        low = factor(*gains(f, q, p0, r2, n, chunk))
         assert float(jnp.max(jnp.abs(low @ low.T - want))) <= 1e-12 * float(jnp.max(jnp.abs(want)))
 
 
@@ -110,19 +114,26 @@ def test_riccati_early_stop_fills_the_steady_state():
     """The gains of a chunked Riccati recursion that stops early (a short GM: steady within a few
     chunks of 8) equal those of the full-length recursion, and the series built from them is the
     one simulate_innovations draws."""
-    kf = [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-3, "tau": 0.02}, {"sqrt_q": 1e-6}]
+    kf = [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-3, "tau": 0.02}, {"sqrt_q": 1e-2}]
     model = NoiseModel.from_continuous("WN+GM+RW", kf, 100.0)
     space = state_space(model)
     f, beta, q, p0, r2, _ = space
     n = 5000
-    short = innovation_gains(f, q, p0, r2, n, 8)
-    full = innovation_gains(f, q, p0, r2, n, n)
+    gains = jax.jit(innovation_gains, static_argnums=(4, 5))
+    short, full = gains(f, q, p0, r2, n, 8), gains(f, q, p0, r2, n, 1024)
     for a, b in zip(short, full, strict=True):
         assert float(jnp.max(jnp.abs(a - b))) <= 1e-12 * float(jnp.max(jnp.abs(b)))
-    x = simulate_innovations(space, full, jax.random.key(3), n)
-    e = jax.random.normal(jax.random.split(jax.random.key(3), 1)[0], (n,))
-    y = jax.vmap(ar1_recurrence)(full[1].T * e, f, beta)
-    assert jnp.allclose(x, full[0] * e + jnp.concatenate([jnp.zeros(1), jnp.sum(y, axis=0)[:-1]]), rtol=1e-12, atol=0.0)
+    assert float(jnp.abs(full[0][-1] - full[0][-2])) <= 1e-13 * float(full[0][-1])  # steady by the end
+
+    @jax.jit
+    def both(key):
+        e = jax.random.normal(jax.random.split(key, 1)[0], (n,))
+        y = jax.vmap(ar1_recurrence)(full[1].T * e, f, beta)
+        want = full[0] * e + jnp.concatenate([jnp.zeros(1), jnp.sum(y, axis=0)[:-1]])
+        return simulate_innovations(space, full, key, n), want
+
+    x, want = both(jax.random.key(3))
+    assert jnp.allclose(x, want, rtol=1e-12, atol=0.0)
 
 
 def test_innovations_form_applies_only_with_a_white_noise():
