@@ -11,10 +11,9 @@ steady state), so each series needs one normal per sample and two AR(1) recurren
 threefry normals were most of a bootstrap's CPU time. The law is exact (tested against the
 closed-form covariance); the draws are not those of :meth:`NoiseModel.simulate`.
 
-Simulation, components' own draws (:func:`simulate_wv_blocked`, the fallback). Each replication's series is
-the model's own draw
-(:meth:`sim.imu_models.NoiseModel.simulate`: one subkey per component, the same normal draws),
-but the two recurrences that dominated the CPU time after the draws are computed by blocks:
+Simulation, components' own draws (:func:`simulate_wv_blocked`, the fallback). Each series is the
+model's own draw (:meth:`sim.imu_models.NoiseModel.simulate`: one subkey per component, the same
+normal draws), but the two recurrences that dominated the CPU time after the draws are computed by blocks:
 
     GM:  x_k = phi x_{k-1} + b_k,   RW:  x_k = x_{k-1} + eta_{k-1}   (phi = 1),
 
