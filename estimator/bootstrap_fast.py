@@ -164,7 +164,8 @@ def innovation_gains(f, q, p0, r2, n: int, chunk: int = INNOVATION_CHUNK):
         P_k^+ = (I - K_k H) P_k (I - K_k H)^T + r2 K_k K_k^T   (Joseph form),
         P_{k+1} = F P_k^+ F^T + diag(Q),   P_0 = diag(P0).
 
-    Returns ``sqrt_s`` [n] (``sqrt(S_k)``) and ``coef`` [n, d] (``F K_k sqrt(S_k)``). They depend on
+    Returns ``w`` [n] (``r2 / sqrt(S_k)``) and ``coef`` [d, n] (``K_k sqrt(S_k)``), the coefficients
+    of :func:`innovations_series`. They depend on
     the model only, not on the draws, so one recursion serves every replication. It runs in chunks
     of ``chunk`` steps and stops after the first chunk whose last step moves ``P`` by at most
     :data:`RICCATI_RTOL` (relative): the steady state, whose values fill the rest."""
@@ -179,23 +180,33 @@ def innovation_gains(f, q, p0, r2, n: int, chunk: int = INNOVATION_CHUNK):
         p_plus = a @ p @ a.T + r2 * jnp.outer(k, k)
         p_next = f[:, None] * p_plus * f[None, :] + jnp.diag(q)
         root = jnp.sqrt(s)
-        return p_next, (root, f * k * root, p_next)
+        return p_next, (r2 / root, k * root, p_next)
 
     def body(state):
         i, p, _, roots, coefs = state
         p_end, (root, coef, ps) = jax.lax.scan(step, p, None, length=chunk)
         roots = jax.lax.dynamic_update_slice(roots, root, (i * chunk,))
-        coefs = jax.lax.dynamic_update_slice(coefs, coef, (i * chunk, jnp.int32(0)))
+        coefs = jax.lax.dynamic_update_slice(coefs, coef.T, (jnp.int32(0), i * chunk))
         moved = jnp.max(jnp.abs(ps[-1] - ps[-2])) <= RICCATI_RTOL * jnp.max(jnp.abs(ps[-1]))
         return i + 1, p_end, moved, roots, coefs
 
-    init = (jnp.int32(0), jnp.diag(p0), jnp.bool_(False), jnp.zeros(m * chunk), jnp.zeros((m * chunk, d)))
+    init = (jnp.int32(0), jnp.diag(p0), jnp.bool_(False), jnp.zeros(m * chunk), jnp.zeros((d, m * chunk)))
     i, _, _, roots, coefs = jax.lax.while_loop(lambda s: (s[0] < m) & ~s[2], body, init)
     last = i * chunk - 1
     idx = jnp.arange(m * chunk)
     roots = jnp.where(idx > last, roots[last], roots)
-    coefs = jnp.where((idx > last)[:, None], coefs[last], coefs)
-    return roots[:n], coefs[:n]
+    coefs = jnp.where((idx > last)[None, :], coefs[:, last][:, None], coefs)
+    return roots[:n], coefs[:, :n]
+
+
+def innovations_series(gains, e, f, beta):
+    """``x_k = H a_k + (r2 / sqrt(S_k)) e_k`` with the filtered means ``a_k = E[s_k | x_0..x_k]``,
+    ``a_k = F a_{k-1} + K_k sqrt(S_k) e_k`` (``a_{-1} = 0``): the innovations form of
+    :func:`simulate_innovations` written with the filtered instead of the predicted mean (``m_k =
+    F a_{k-1}``, ``1 - H K_k = r2 / S_k``), so that no array is shifted by a sample. Each coordinate of
+    ``a`` is an AR(1) recurrence (``F`` is diagonal), by blocks (:func:`ar1_recurrence`)."""
+    w, coef = gains
+    return w * e + jnp.sum(jax.vmap(ar1_recurrence)(coef * e, f, beta), axis=0)
 
 
 def simulate_innovations(space, gains, key, n: int):
@@ -203,20 +214,19 @@ def simulate_innovations(space, gains, key, n: int):
 
         x_k = H m_k + sqrt(S_k) e_k,   m_{k+1} = F (m_k + K_k sqrt(S_k) e_k),   m_0 = 0,
 
-    with ``m_k = E[s_k | x_0..x_{k-1}]`` and ``(sqrt_s, coef) = gains`` (:func:`innovation_gains`).
+    with ``m_k = E[s_k | x_0..x_{k-1}]`` and the gains of :func:`innovation_gains`
+    (computed as :func:`innovations_series`).
     This is the factorisation ``p(x) = prod_k p(x_k | x_<k)`` of the same Gaussian law as
     :meth:`NoiseModel.simulate` (exact, not an approximation), from ``n`` normals instead of one
     per sample and component (``3 n`` for WN+GM+RW): the normal draws were most of a bootstrap's
-    CPU time. The draws differ from ``simulate``'s. Each coordinate of ``m`` is an AR(1)
-    recurrence (``F`` is diagonal), by blocks (:func:`ar1_recurrence`). Other components (QN, ...)
-    are added from their own ``simulate``."""
+    CPU time. The draws differ from ``simulate``'s. Other components (QN, ...) are added from
+    their own ``simulate``."""
     f, beta, _, _, _, others = space
-    sqrt_s, coef = gains
     keys = jax.random.split(key, 1 + len(others))
-    e = jax.random.normal(keys[0], (n,), dtype=jnp.float64)
-    y = jax.vmap(ar1_recurrence)(coef.T * e, f, beta)  # y_k = f y_{k-1} + coef_k e_k;  m_k = y_{k-1}
-    x = sqrt_s * e + jnp.concatenate([jnp.zeros(1), jnp.sum(y, axis=0)[:-1]])
-    return x + sum((c.simulate(k, n) for c, k in zip(others, keys[1:], strict=True)), jnp.zeros(n))
+    x = innovations_series(gains, jax.random.normal(keys[0], (n,), dtype=jnp.float64), f, beta)
+    for c, k in zip(others, keys[1:], strict=True):
+        x = x + c.simulate(k, n)
+    return x
 
 
 def simulate_wv_innovations(model: NoiseModel, keys, n: int, levels: int, robust: bool, c, blocked=None):

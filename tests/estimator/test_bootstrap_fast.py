@@ -11,6 +11,7 @@ import pytest
 from estimator.bootstrap_fast import (
     ar1_recurrence,
     innovation_gains,
+    innovations_series,
     model_wv_variances,
     simulate_blocked,
     simulate_innovations,
@@ -98,12 +99,8 @@ def test_innovations_sampler_has_the_models_law(kinds, kf):
     gains = jax.jit(innovation_gains, static_argnums=(4, 5))
 
     @jax.jit
-    def factor(sqrt_s, coef):  # L = dx/de
-        def x_of(e):
-            y = jax.vmap(ar1_recurrence)(coef.T * e, f, beta)
-            return sqrt_s * e + jnp.concatenate([jnp.zeros(1), jnp.sum(y, axis=0)[:-1]])
-
-        return jax.jacfwd(x_of)(jnp.zeros(n))
+    def factor(w, coef):  # L = dx/de
+        return jax.jacfwd(lambda e: innovations_series((w, coef), e, f, beta))(jnp.zeros(n))
 
     for chunk in (16, 4096):
         low = factor(*gains(f, q, p0, r2, n, chunk))
@@ -128,9 +125,7 @@ def test_riccati_early_stop_fills_the_steady_state():
     @jax.jit
     def both(key):
         e = jax.random.normal(jax.random.split(key, 1)[0], (n,))
-        y = jax.vmap(ar1_recurrence)(full[1].T * e, f, beta)
-        want = full[0] * e + jnp.concatenate([jnp.zeros(1), jnp.sum(y, axis=0)[:-1]])
-        return simulate_innovations(space, full, key, n), want
+        return simulate_innovations(space, full, key, n), innovations_series(full, e, f, beta)
 
     x, want = both(jax.random.key(3))
     assert jnp.allclose(x, want, rtol=1e-12, atol=0.0)
