@@ -168,10 +168,11 @@ def replicates():
 @pytest.mark.parametrize("weighting", ["diag", "full"])
 def test_warm_refits_are_the_estimators(replicates, weighting):
     """Under the same per-replication pilot weighting, every refit is the full estimator's: a kept
-    warm answer reaches its optimum (objective to 1e-9, parameters to 1e-6), a fall-back is its very
-    computation (to 1e-9), and the convergence flags are the estimator's. At this N = 4096 most
-    replications fall back (their optimum is at a boundary or the two warm runs disagree), so both
-    kinds are checked where they occur."""
+    warm answer reaches its optimum, and so does a fall-back (the same solve_submodels, one
+    replication at a time instead of vmapped in chunks: the LM steps differ at rounding and stop
+    within the solver's rtol = 1e-8), both to 1e-9 in the objective and 1e-6 in the parameters; the
+    convergence flags are the estimator's. At this N = 4096 most replications fall back (an optimum
+    at a boundary, or the two warm runs disagree), so both kinds are checked where they occur."""
     res, nus, n = replicates
     layout, tau = layout_of(res.kinds), scales(nus.shape[1])
     core, _, _ = refit_wv(nus, tau, layout, weighting, n, 1.0)
@@ -182,8 +183,8 @@ def test_warm_refits_are_the_estimators(replicates, weighting):
     k = kept
     assert jnp.allclose(obj[k], want_obj[k], rtol=1e-9, atol=1e-12)
     assert jnp.allclose(u[k], want_u[k], rtol=0.0, atol=1e-6)
-    assert jnp.allclose(obj[~k], want_obj[~k], rtol=1e-9, atol=0.0)
-    assert jnp.allclose(u[~k], want_u[~k], rtol=0.0, atol=1e-9)
+    assert jnp.allclose(obj[~k], want_obj[~k], rtol=1e-9, atol=1e-12)
+    assert jnp.allclose(u[~k], want_u[~k], rtol=0.0, atol=1e-6)
 
 
 @pytest.mark.slow  # compiles the full estimator and the warm path (minutes on the loaded 2-core CPU)
