@@ -112,6 +112,11 @@ INNOVATION_CHUNK = 4096
 INNOVATION_SAMPLES_PER_CHUNK = 2**20
 """Series simulated at a time by :func:`simulate_wv_innovations` (``max(1, this // N)``, vmapped inside a
 ``lax.map``): at N = 1e6 one series at a time, which measured ~10% less CPU than 8 vmapped."""
+WV_BLOCKED_FROM = 2**18
+"""From this N on, the bootstrap's wavelet variances take the blocked pyramid (:mod:`estimator.wv_blocked`,
+the same block sums, the squares added in another order), below the estimator's own threshold: at N = 1e6 it
+measured 31 against 57 ms of CPU per series on the loaded 2-core machine (39 against 41 in a quieter run;
+``validation/bench_bootstrap_sim_parts``)."""
 RICCATI_RTOL = 1e-14
 """The Riccati recursion counts as converged when a step moves ``P`` by at most this, relative."""
 
@@ -233,10 +238,11 @@ def simulate_wv_innovations(model: NoiseModel, keys, n: int, levels: int, robust
     """The wavelet variances of ``len(keys)`` series of ``n`` samples from ``model`` by
     :func:`simulate_innovations` (the same law as :func:`simulate_wv_blocked`, other draws), or by
     :func:`simulate_wv_blocked` where :func:`state_space` does not apply. ``blocked``: as
-    :func:`estimator.wavelet_variance.wv_core`."""
+    :func:`estimator.wavelet_variance.wv_core`; None: from N = :data:`WV_BLOCKED_FROM` on."""
     space = state_space(model)
     if space is None:
         return simulate_wv_blocked(model, keys, n, levels, robust, c)
+    blocked = n >= WV_BLOCKED_FROM if blocked is None else blocked
     f, _, q, p0, r2, _ = space
     gains = innovation_gains(f, q, p0, r2, n)
 

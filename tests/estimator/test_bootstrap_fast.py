@@ -221,3 +221,13 @@ def test_the_fast_bootstrap_is_the_full_one(replicates):
     assert jnp.array_equal(fast.converged, core.converged[:, -1])
     want_p = (1.0 + jnp.sum(core.objective[:, -1] >= res.objective)) / (b + 1.0)
     assert float(fast.p_value) == float(want_p)
+
+
+def test_innovations_wavelet_variances_blocked_or_not():
+    """The bootstrap's blocked pyramid (the default from N = WV_BLOCKED_FROM on) gives the
+    full-length pyramid's wavelet variances up to the order of the sums."""
+    model = NoiseModel.from_continuous("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-3, "tau": 2.0}, {"sqrt_q": 1e-3}], 400.0)
+    keys = jax.random.split(jax.random.key(4), 2)
+    a = simulate_wv_innovations(model, keys, 5000, 10, False, jnp.inf, True)
+    b = simulate_wv_innovations(model, keys, 5000, 10, False, jnp.inf, False)
+    assert jnp.allclose(a, b, rtol=1e-12, atol=0.0)
