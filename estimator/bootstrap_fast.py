@@ -1,9 +1,19 @@
-"""The fast path of the parametric bootstrap (:func:`estimator.inference.bootstrap`): the same
-simulated series, a cheaper way to the same refits.
+"""The fast path of the parametric bootstrap (:func:`estimator.inference.bootstrap`): series of
+the same law drawn more cheaply, a cheaper way to the same refits.
 
-Simulation (:func:`simulate_wv_blocked`). Each replication's series is the model's own draw
-(:meth:`sim.imu_models.NoiseModel.simulate`: one subkey per component, the same normal draws),
-but the two recurrences that dominated the CPU time after the draws are computed by blocks:
+Simulation, innovations form (:func:`simulate_wv_innovations`, used where the model has a WN term
+and a GM or RW term). The WN + GM + RW part is a linear Gaussian state space, and its law
+factorises as ``p(x) = prod_k p(x_k | x_<k)``, each factor ``N(H m_k, S_k)`` with the Kalman
+filter's predicted mean ``m_k`` and innovation variance ``S_k``. Those variances and gains depend on
+the model only (:func:`innovation_gains`: one Riccati recursion per bootstrap, stopped at its
+steady state), so each series needs one normal per sample and two AR(1) recurrences
+(:func:`simulate_innovations`), instead of one normal per sample and component: at N = 1e6 the
+threefry normals were most of a bootstrap's CPU time. The law is exact (tested against the
+closed-form covariance); the draws are not those of :meth:`NoiseModel.simulate`.
+
+Simulation, components' own draws (:func:`simulate_wv_blocked`, the fallback). Each series is the
+model's own draw (:meth:`sim.imu_models.NoiseModel.simulate`: one subkey per component, the same
+normal draws), but the two recurrences that dominated the CPU time after the draws are computed by blocks:
 
     GM:  x_k = phi x_{k-1} + b_k,   RW:  x_k = x_{k-1} + eta_{k-1}   (phi = 1),
 
@@ -95,6 +105,153 @@ def simulate_blocked(model: NoiseModel, key, n: int):
         else:
             out.append(c.simulate(k, n))
     return sum(out)
+
+
+INNOVATION_CHUNK = 4096
+"""Riccati steps per chunk of :func:`innovation_gains` (the recursion stops once a chunk ends converged)."""
+INNOVATION_SAMPLES_PER_CHUNK = 2**20
+"""Series simulated at a time by :func:`simulate_wv_innovations` (``max(1, this // N)``, vmapped inside a
+``lax.map``): at N = 1e6 one series at a time, which measured ~10% less CPU than 8 vmapped."""
+WV_BLOCKED_FROM = 2**18
+"""From this N on, the bootstrap's wavelet variances take the blocked pyramid (:mod:`estimator.wv_blocked`,
+the same block sums, the squares added in another order), below the estimator's own threshold: at N = 1e6 it
+measured 31 against 57 ms of CPU per series on the loaded 2-core machine (39 against 41 in a quieter run;
+``validation/bench_bootstrap_sim_parts``)."""
+RICCATI_RTOL = 1e-14
+"""The Riccati recursion counts as converged when a step moves ``P`` by at most this, relative."""
+
+
+def state_space(model: NoiseModel):
+    """The WN + GM + RW part of ``model`` as a linear Gaussian state space, or None.
+
+    States ``s = (g_1, ..., g_m, r)`` (each GM, and the sum of the RWs), observed as
+    ``x_k = H s_k + w_k`` with ``H = (1, ..., 1)`` and ``w_k ~ N(0, r2)`` (``r2``: the sum of the WN
+    ``sigma2``); ``s_{k+1} = F s_k + q_k``, ``F = diag(phi_1, ..., phi_m, 1)``, ``q_k ~ N(0, diag(Q))``
+    with ``Q = (sigma2_1, ..., sigma2_m, gamma2)``; ``s_0 ~ N(0, diag(P0))``, ``P0`` the GM stationary
+    variances and 0 for the walk (``r_0 = 0``, as :class:`sim.imu_models.RandomWalk`).
+
+    Returns ``(f, beta_dt, q, p0, r2, others)`` (``beta_dt = -log f``, 0 for the walk; ``others``: the
+    remaining components, simulated by their own ``simulate``), or None where the innovations form
+    does not apply: no WN term (``r2 > 0`` keeps every innovation variance positive), no GM or RW
+    term, or a batched parameter.
+    """
+    f, beta, q, p0, r2, rw, others = [], [], [], [], [], [], []
+    for c in model.components:
+        shapes = [math.prod(jnp.shape(getattr(c, a))) for a in ("sigma2", "phi", "gamma2") if hasattr(c, a)]
+        if any(s != 1 for s in shapes):
+            return None
+        if c.kind == "WN":
+            r2.append(c.sigma2)
+        elif c.kind == "GM":
+            f.append(c.phi)
+            beta.append(c.beta_dt)
+            q.append(c.sigma2)
+            p0.append(c.stationary_variance)
+        elif c.kind == "RW":
+            rw.append(c.gamma2)
+        else:
+            others.append(c)
+    if not r2 or not (f or rw):
+        return None
+    if rw:
+        f.append(jnp.ones(()))
+        beta.append(jnp.zeros(()))
+        q.append(sum(rw))
+        p0.append(jnp.zeros(()))
+    arr = [jnp.stack([jnp.asarray(v, jnp.float64).reshape(()) for v in a]) for a in (f, beta, q, p0)]
+    return (*arr, jnp.asarray(sum(r2), jnp.float64).reshape(()), tuple(others))
+
+
+def innovation_gains(f, q, p0, r2, n: int, chunk: int = INNOVATION_CHUNK):
+    """The Kalman filter of :func:`state_space` run on its covariances only (no data): for k < n,
+
+        S_k = H P_k H^T + r2,   K_k = P_k H^T / S_k,
+        P_k^+ = (I - K_k H) P_k (I - K_k H)^T + r2 K_k K_k^T   (Joseph form),
+        P_{k+1} = F P_k^+ F^T + diag(Q),   P_0 = diag(P0).
+
+    Returns ``w`` [n] (``r2 / sqrt(S_k)``) and ``coef`` [d, n] (``K_k sqrt(S_k)``), the coefficients
+    of :func:`innovations_series`. They depend on
+    the model only, not on the draws, so one recursion serves every replication. It runs in chunks
+    of ``chunk`` steps and stops after the first chunk whose last step moves ``P`` by at most
+    :data:`RICCATI_RTOL` (relative): the steady state, whose values fill the rest."""
+    d = f.shape[0]
+    m = -(-n // chunk)
+
+    def step(p, _):
+        h = jnp.sum(p, axis=1)  # P H^T
+        s = jnp.sum(h) + r2
+        k = h / s
+        a = jnp.eye(d) - k[:, None]
+        p_plus = a @ p @ a.T + r2 * jnp.outer(k, k)
+        p_next = f[:, None] * p_plus * f[None, :] + jnp.diag(q)
+        root = jnp.sqrt(s)
+        return p_next, (r2 / root, k * root, p_next)
+
+    def body(state):
+        i, p, _, roots, coefs = state
+        p_end, (root, coef, ps) = jax.lax.scan(step, p, None, length=chunk)
+        roots = jax.lax.dynamic_update_slice(roots, root, (i * chunk,))
+        coefs = jax.lax.dynamic_update_slice(coefs, coef.T, (jnp.int32(0), i * chunk))
+        moved = jnp.max(jnp.abs(ps[-1] - ps[-2])) <= RICCATI_RTOL * jnp.max(jnp.abs(ps[-1]))
+        return i + 1, p_end, moved, roots, coefs
+
+    init = (jnp.int32(0), jnp.diag(p0), jnp.bool_(False), jnp.zeros(m * chunk), jnp.zeros((d, m * chunk)))
+    i, _, _, roots, coefs = jax.lax.while_loop(lambda s: (s[0] < m) & ~s[2], body, init)
+    last = i * chunk - 1
+    idx = jnp.arange(m * chunk)
+    roots = jnp.where(idx > last, roots[last], roots)
+    coefs = jnp.where((idx > last)[None, :], coefs[:, last][:, None], coefs)
+    return roots[:n], coefs[:, :n]
+
+
+def innovations_series(gains, e, f, beta):
+    """``x_k = H a_k + (r2 / sqrt(S_k)) e_k`` with the filtered means ``a_k = E[s_k | x_0..x_k]``,
+    ``a_k = F a_{k-1} + K_k sqrt(S_k) e_k`` (``a_{-1} = 0``): the innovations form of
+    :func:`simulate_innovations` written with the filtered instead of the predicted mean (``m_k =
+    F a_{k-1}``, ``1 - H K_k = r2 / S_k``), so that no array is shifted by a sample. Each coordinate of
+    ``a`` is an AR(1) recurrence (``F`` is diagonal), by blocks (:func:`ar1_recurrence`)."""
+    w, coef = gains
+    return w * e + jnp.sum(jax.vmap(ar1_recurrence)(coef * e, f, beta), axis=0)
+
+
+def simulate_innovations(space, gains, key, n: int):
+    """One series of the model of :func:`state_space` from its innovations: ``e_k ~ N(0, 1)``,
+
+        x_k = H m_k + sqrt(S_k) e_k,   m_{k+1} = F (m_k + K_k sqrt(S_k) e_k),   m_0 = 0,
+
+    with ``m_k = E[s_k | x_0..x_{k-1}]`` and the gains of :func:`innovation_gains`
+    (computed as :func:`innovations_series`).
+    This is the factorisation ``p(x) = prod_k p(x_k | x_<k)`` of the same Gaussian law as
+    :meth:`NoiseModel.simulate` (exact, not an approximation), from ``n`` normals instead of one
+    per sample and component (``3 n`` for WN+GM+RW): the normal draws were most of a bootstrap's
+    CPU time. The draws differ from ``simulate``'s. Other components (QN, ...) are added from
+    their own ``simulate``."""
+    f, beta, _, _, _, others = space
+    keys = jax.random.split(key, 1 + len(others))
+    x = innovations_series(gains, jax.random.normal(keys[0], (n,), dtype=jnp.float64), f, beta)
+    for c, k in zip(others, keys[1:], strict=True):
+        x = x + c.simulate(k, n)
+    return x
+
+
+def simulate_wv_innovations(model: NoiseModel, keys, n: int, levels: int, robust: bool, c, blocked=None):
+    """The wavelet variances of ``len(keys)`` series of ``n`` samples from ``model`` by
+    :func:`simulate_innovations` (the same law as :func:`simulate_wv_blocked`, other draws), or by
+    :func:`simulate_wv_blocked` where :func:`state_space` does not apply. ``blocked``: as
+    :func:`estimator.wavelet_variance.wv_core`; None: from N = :data:`WV_BLOCKED_FROM` on."""
+    space = state_space(model)
+    if space is None:
+        return simulate_wv_blocked(model, keys, n, levels, robust, c)
+    blocked = n >= WV_BLOCKED_FROM if blocked is None else blocked
+    f, _, q, p0, r2, _ = space
+    gains = innovation_gains(f, q, p0, r2, n)
+
+    def one(k):
+        return wv_core(simulate_innovations(space, gains, k, n), levels, robust, c, jnp.float64, blocked)
+
+    # one series at a time: on the CPU a vmapped chunk of series was ~10% slower (memory traffic)
+    chunk = max(1, min(keys.shape[0], INNOVATION_SAMPLES_PER_CHUNK // n))
+    return jax.lax.map(one, keys, batch_size=chunk if chunk > 1 else None)
 
 
 def simulate_wv_blocked(model: NoiseModel, keys, n: int, levels: int, robust: bool, c):
