@@ -86,6 +86,24 @@ MIN_GM_TAU_SAMPLES = 2.0
 not eligible ahead of any candidate without (issue 15: the ADIS16405's 5 ms GMs stood for WN)."""
 
 
+SELECT_LM = "fused"
+"""The Levenberg-Marquardt of the union's sub-model fits (:data:`estimator.gmwm.LM_SOLVERS`) where the union
+has at least :data:`SELECT_LM_MIN_COMPONENTS` components (issue 18: ``select``'s 63 default candidates, a
+7-component union of 127 sub-models and ~1,900 LM lanes, spent most of its time in optimistix's
+per-step kernels; the fused LM takes the same steps in a few fused operations, 5-8x faster there on the
+CPU). A sub-model that converges has the same optimum to ~1e-12 relative; one that neither LM converges on
+within ``max_steps`` (a slow walk, e.g. of a GM towards a clamp) stops at another point of its walk."""
+SELECT_LM_MIN_COMPONENTS = 5
+"""Smaller unions (e.g. ``QN+WN+RW``: 7 sub-models, a second's work) keep optimistix, the LM of
+``gmwm fit``: their fits, and so their figures, are bit for bit those of before."""
+
+
+def select_lm(layout: Layout) -> str:
+    """The Levenberg-Marquardt implementation ``select`` runs on the union ``layout``'s sub-models:
+    :data:`SELECT_LM` for a union of at least :data:`SELECT_LM_MIN_COMPONENTS` components, else optimistix."""
+    return SELECT_LM if layout.n_components >= SELECT_LM_MIN_COMPONENTS else "optimistix"
+
+
 def default_candidates(max_gm: int = MAX_GM) -> list[tuple[str, ...]]:
     """Every non-empty model with at most one each of the kinds that may not repeat (WN, QN, RW,
     DR) and up to ``max_gm`` of each kind that may (GM): 63 models for ``max_gm = 3``, in
@@ -407,6 +425,7 @@ def select(
     chain=None,
     scales=None,
     progress=None,
+    lm: str | None = None,
 ) -> Selection:
     """Rank ``candidates`` (model strings; default every subset of {WN, QN, RW, DR, up to
     ``max_gm`` GM}) fitted to a series (or its wavelet variance) by ``criterion`` (one of
@@ -421,7 +440,8 @@ def select(
     (``"JMIN:JMAX"`` or a pair) ranks on the levels JMIN..JMAX only. A GM faster than two sampling
     intervals is still white noise in disguise and ranked after every other candidate. The
     bootstrap criterion is not available with either (its replications are drawn without the chain).
-    ``progress`` (a callable taking a line, e.g. a :class:`faces.progress.Stages` bar's ``step``)
+    ``lm``: the Levenberg-Marquardt of the union's sub-model fits (:data:`estimator.gmwm.LM_SOLVERS`;
+    default :func:`select_lm`). ``progress`` (a callable taking a line, e.g. a :class:`faces.progress.Stages` bar's ``step``)
     hears each of the three stages: the union's fit, the candidates' criteria, and (bootstrap only) the replications."""
     check_freq(freq)
     if criterion not in CRITERIA:
@@ -465,7 +485,8 @@ def select(
     say = progress if progress is not None else (lambda line: None)
     say(f"fitting the union {'+'.join(union)} ({2**layout.n_components - 1} sub-models), N = {wv.n}")
     # the union's fit (all its sub-models) is the estimator's own compiled core, shared with gmwm fit
-    core, whiten, _ = fit_core(wv.nu2, wv.scales, layout, weighting, n_starts, max_steps, rtol, wv.n, wv.eff)
+    lm = select_lm(layout) if lm is None else lm
+    core, whiten, _ = fit_core(wv.nu2, wv.scales, layout, weighting, n_starts, max_steps, rtol, wv.n, wv.eff, lm)
     say(f"criteria of {len(cands)} candidates")
     out = candidates_core(core.u, core.objective, wv.nu2, wv.scales, whiten, f, layout, eq, counts, wv.n, wv.eff, level)
     trace = out["trace"]
