@@ -6,7 +6,8 @@ against a previous one in one run.
 
 Stages (each its own compiled call, timed warm: the best of ``--repeat`` calls after a first, compiling
 one): the wavelet variance; the pilot covariance of the union (the weighting); the union's fit (every
-one of its 127 sub-models, ``estimator.gmwm.solve_submodels``); the pick of each candidate's fit; the
+one of its 127 sub-models, ``estimator.gmwm.solve_submodels``, with select's Levenberg-Marquardt,
+``estimator.selection.select_lm``); the pick of each candidate's fit; the
 64 covariances (63 candidates and the union, ``estimator.inference.model_covariances``); the
 candidates' criteria; and the whole ``select`` call (its own compiled programs, so its total is the
 user's figure). Each tree runs in a fresh subprocess (``git archive BASE`` unpacked to a temporary
@@ -53,7 +54,8 @@ trend = tuple(i for i, cnt in enumerate(counts_t) if any(c and PROCESSES[k].line
 full = jnp.ones(layout.n_components)
 wv_j = jax.jit(lambda x: wavelet_variance(x))
 pilot_j = jax.jit(lambda nu, tau: whitening(pilot_covariance(layout, nu, tau, n, 1.0), "diag"))
-solve_j = jax.jit(lambda nu, tau, w: solve_submodels(nu, tau, w, layout, 4, 64, 1e-8))
+lm = getattr(S, "select_lm", lambda layout: "optimistix")(layout)  # select's own LM (a tree before issue 18's: optimistix)
+solve_j = jax.jit(lambda nu, tau, w: solve_submodels(nu, tau, w, layout, 4, 64, 1e-8, lm=lm))
 pick_j = jax.jit(lambda u, o, nu, tau, w: S.pick_fits(layout, u, o, nu, tau, w, eq, counts))
 cov_j = jax.jit(lambda u_c, m_c, u_full, nu: model_covariances(
     layout, jnp.vstack([u_c, u_full[None]]), jnp.vstack([m_c, full[None]]), nu, n, 1.0, trend_rows=trend + (len(cands),)))
