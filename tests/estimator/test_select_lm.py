@@ -20,8 +20,8 @@ def test_select_lm_fused_for_the_default_union_optimistix_for_small_ones():
 
 @pytest.mark.slow
 def test_select_fused_and_optimistix_agree_on_converged_fits():
-    """Both LMs on one series: the same chosen model and order, every candidate's objective and criterion
-    to 1e-6 relative (an independent reference: optimistix's LM, which solves by QR, not normal equations)."""
+    """Both LMs on one series: the same chosen model and order, every candidate's objective to 1e-9
+    and criterion to 1e-6 relative (an independent reference: optimistix's LM, which solves by QR, not normal equations)."""
     model = NoiseModel.from_continuous("WN+GM+RW", [{"sqrt_q": 1e-3}, {"sqrt_q": 3e-4, "tau": 3.0}, {"sqrt_q": 1e-4}], 100.0)
     x = model.simulate(jax.random.key(1), 2**15)
     cands = "WN,RW,WN+RW,GM+RW,WN+GM,WN+GM+RW"
@@ -29,7 +29,6 @@ def test_select_fused_and_optimistix_agree_on_converged_fits():
     b = select(x, 100.0, cands, lm="fused")
     assert a.best == b.best
     assert a.order == b.order
-    for name in ("objective", "wic"):
+    for name, tol in (("objective", 1e-9), ("wic", 1e-6)):  # measured: 3e-15 and 1.5e-8 (the optimism's Hessian)
         rel = [abs(u - v) / abs(u) for u, v in zip(getattr(a, name), getattr(b, name), strict=True)]
-        print(name, max(rel))
-        assert max(rel) <= 1e-6, (name, rel)
+        assert max(rel) <= tol, (name, rel)
