@@ -42,6 +42,7 @@ def _exp_remainder3(y: Array) -> Array:
     return jnp.where(small, series, direct)
 
 
+@jax.jit
 def ar1_haar_wv(phi: ArrayLike, sigma2: ArrayLike, tau: ArrayLike, beta_dt: ArrayLike | None = None) -> Array:
     """Haar wavelet variance of a stationary AR(1) with innovation variance ``sigma2``.
 
@@ -59,6 +60,11 @@ def ar1_haar_wv(phi: ArrayLike, sigma2: ArrayLike, tau: ArrayLike, beta_dt: Arra
     ``beta_dt = -log(phi)``, when known exactly (a GM built from its correlation time), replaces
     the one recovered from the rounded phi: near phi = 1 the float64 phi holds ``1 - phi`` only to
     ``1e-16 / (1 - phi)`` relative, which ``beta_dt`` and ``1 - phi = -expm1(-beta_dt)`` do not lose.
+
+    Jitted (nested in the callers' programs, where XLA inlines it: the same operations): ``select``
+    calls it once per GM slot and candidate inside its traces, and a nested jit traces it once per
+    argument shape instead of every time (a warm-cache ``gmwm select`` at N = 1e6 spent about a quarter
+    of its 15 s re-tracing it; ``results/bench_select_s5.md``).
     """
     phi = as_float(phi)
     sigma2 = as_float(sigma2)
