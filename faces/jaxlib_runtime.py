@@ -1,7 +1,8 @@
 """The jaxlib and JAX internals that :mod:`faces.oneshot` stands on, in one module: running a stored
 XLA:CPU executable through jaxlib's own CPU client without importing jax (:func:`run_executable`), and
 capturing what JAX passes to XLA while it compiles (:class:`CompileCapture`). These are private APIs
-of jaxlib/JAX (``jaxlib._jax``, ``jax._src``); every caller falls back to the traced path when they fail."""
+of jaxlib/JAX (``jaxlib.xla_client``'s runtime classes, one function of its extension ``jaxlib._jax``,
+``jax._src``); every caller falls back to the traced path when they fail."""
 
 from __future__ import annotations
 
@@ -17,7 +18,12 @@ def run_executable(entry: dict, values, freq: float, mark) -> list:
 
     preload_lapack()
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "1")  # what ``import jax`` sets: no INFO lines from XLA
-    from jaxlib import _jax, lapack, xla_client
+    import importlib
+
+    from jaxlib import lapack, xla_client
+
+    # the one name of jaxlib's extension that xla_client does not re-export (the buffer's DLPack capsule)
+    buffer_to_dlpack = importlib.import_module("jaxlib._jax").buffer_to_dlpack_managed_tensor
 
     client = xla_client.make_cpu_client(asynchronous=True)
     for name, value, api in lapack.registrations()["cpu"]:  # LAPACK's custom calls, as jax registers them
@@ -33,7 +39,7 @@ def run_executable(entry: dict, values, freq: float, mark) -> list:
         def __init__(self, shape, dtype):
             self.shape, self.dtype, self.weak_type = tuple(shape), np.dtype(dtype), False
 
-    class Sharding(_jax.SingleDeviceSharding):  # the methods jax adds to its sharding, for one CPU device
+    class Sharding(xla_client.SingleDeviceSharding):  # the methods jax adds to its sharding, for one CPU device
         memory_kind = None
         is_fully_replicated = True
         is_fully_addressable = True
@@ -50,11 +56,11 @@ def run_executable(entry: dict, values, freq: float, mark) -> list:
 
     def put(a):
         a = np.ascontiguousarray(a)
-        return _jax.batched_device_put(Aval(a.shape, a.dtype), sharding, [a], [dev], True, False, enable_x64=True)
+        return xla_client.batched_device_put(Aval(a.shape, a.dtype), sharding, [a], [dev], True, False, enable_x64=True)
 
     args = [put(np.asarray(values, dtype=np.float64)), put(np.float64(freq))]
     results = exe.execute_sharded(args)
-    handlers = [_jax.array_result_handler(Aval(s, d), sharding, True, _skip_checks=True) for s, d in entry["outputs"]]
+    handlers = [xla_client.array_result_handler(Aval(s, d), sharding, True, _skip_checks=True) for s, d in entry["outputs"]]
     arrays = results.consume_with_handlers(handlers)
 
     class DLPack:
@@ -67,7 +73,7 @@ def run_executable(entry: dict, values, freq: float, mark) -> list:
         def __dlpack_device__(self):
             return (1, 0)  # kDLCPU
 
-    outs = [np.array(np.from_dlpack(DLPack(_jax.buffer_to_dlpack_managed_tensor(a)))) for a in arrays]
+    outs = [np.array(np.from_dlpack(DLPack(buffer_to_dlpack(a)))) for a in arrays]
     for o, (s, d) in zip(outs, entry["outputs"], strict=True):
         if o.shape != tuple(s) or o.dtype != np.dtype(d):
             raise ValueError("an output of the stored executable has another shape or dtype")
