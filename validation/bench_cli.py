@@ -151,6 +151,27 @@ def _variants(args, tmp: Path) -> dict[str, tuple[Path, str]]:
     return out
 
 
+def stage_table(stages: dict, variants) -> list[str]:
+    """The per-stage markdown table: a row per stage (wall then CPU seconds of each variant; "-" where a
+    variant has no such stage) and the totals."""
+    lines = [
+        "| stage | "
+        + " | ".join(f"{k} wall [s]" for k in variants)
+        + " | "
+        + " | ".join(f"{k} CPU [s]" for k in variants)
+        + " |",
+        "|---|" + "---:|" * (2 * len(variants)),
+    ]
+    for name in dict.fromkeys(n for k in variants for n in stages[k]["wall"]):
+        w = [stages[k]["wall"].get(name, float("nan")) for k in variants]
+        c = [stages[k]["cpu"].get(name, float("nan")) for k in variants]
+        lines.append(f"| {name} | " + " | ".join(f"{v:.3f}" if v == v else "-" for v in w + c) + " |")
+    tot_w = [sum(stages[k]["wall"].values()) for k in variants]
+    tot_c = [sum(v for v in stages[k]["cpu"].values() if v == v) for k in variants]
+    lines.append("| total | " + " | ".join(f"{v:.3f}" for v in tot_w + tot_c) + " |")
+    return lines
+
+
 def main(argv=None) -> str:
     p = argparse.ArgumentParser()
     p.add_argument("--n", type=int, default=10**6)
@@ -245,42 +266,16 @@ def main(argv=None) -> str:
         "Per stage (one more fresh process each, warm cache, the real command timed at its own progress stages; "
         "wall and CPU seconds of the process, all its threads):",
         "",
-        "| stage | "
-        + " | ".join(f"{k} wall [s]" for k in variants)
-        + " | "
-        + " | ".join(f"{k} CPU [s]" for k in variants)
-        + " |",
-        "|---|" + "---:|" * (2 * len(variants)),
     ]
-    names = list(dict.fromkeys(n for k in variants for n in stages[k]["wall"]))
-    for name in names:
-        w = [stages[k]["wall"].get(name, float("nan")) for k in variants]
-        c = [stages[k]["cpu"].get(name, float("nan")) for k in variants]
-        lines.append(f"| {name} | " + " | ".join(f"{v:.3f}" if v == v else "-" for v in w + c) + " |")
-    tot_w = [sum(stages[k]["wall"].values()) for k in variants]
-    tot_c = [sum(v for v in stages[k]["cpu"].values() if v == v) for k in variants]
-    lines.append("| total | " + " | ".join(f"{v:.3f}" for v in tot_w + tot_c) + " |")
+    lines += stage_table(stages, variants)
     lines += [
         "",
         "Per stage, **empty cache** (one more fresh process each with a new cache folder, the real command timed "
         "by `faces/cold_stage_timer.py`: nested intervals, each second given to the innermost stage open then, "
         "so the rows add up; jax and the estimator imported first, as the command would import them):",
         "",
-        "| stage | "
-        + " | ".join(f"{k} wall [s]" for k in variants)
-        + " | "
-        + " | ".join(f"{k} CPU [s]" for k in variants)
-        + " |",
-        "|---|" + "---:|" * (2 * len(variants)),
     ]
-    names = list(dict.fromkeys(n for k in variants for n in cold_stages[k]["wall"]))
-    for name in names:
-        w = [cold_stages[k]["wall"].get(name, float("nan")) for k in variants]
-        c = [cold_stages[k]["cpu"].get(name, float("nan")) for k in variants]
-        lines.append(f"| {name} | " + " | ".join(f"{v:.3f}" if v == v else "-" for v in w + c) + " |")
-    tot_w = [sum(cold_stages[k]["wall"].values()) for k in variants]
-    tot_c = [sum(v for v in cold_stages[k]["cpu"].values() if v == v) for k in variants]
-    lines.append("| total | " + " | ".join(f"{v:.3f}" for v in tot_w + tot_c) + " |")
+    lines += stage_table(cold_stages, variants)
     lines.append("")
     for k in variants:
         comp = cold_stages[k]["compiles"]

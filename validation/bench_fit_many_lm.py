@@ -42,6 +42,15 @@ def _agreement(res, ref) -> str:
     )
 
 
+def _row(case, lm, cold, warm, rate, base, res, ref) -> str:
+    """One table row: the case, the solver, cold and warm seconds, fits per second and its ratio to the
+    first solver's, the share converged, the most steps, and the agreement with the first solver."""
+    return (
+        f"| {case} | {lm} | {cold:.2f} | {warm:.4f} | {rate:,.1f} | {rate / base:.2f} | "
+        f"{float(jnp.mean(res.converged)):.1%} | {int(jnp.max(res.num_steps))} | {_agreement(res, ref)} |"
+    )
+
+
 def main(argv=None) -> str:
     p = argparse.ArgumentParser()
     p.add_argument("--batch", type=int, default=1000)
@@ -63,11 +72,7 @@ def main(argv=None) -> str:
         rate = args.batch / warm
         base = base or rate
         ref = ref or res
-        rows.append(
-            f"| fit_many, B = {args.batch}, N = {args.n:,} | {lm} | {cold:.2f} | {warm:.4f} | {rate:,.1f} | "
-            f"{rate / base:.2f} | {float(jnp.mean(res.converged)):.1%} | {int(jnp.max(res.num_steps))} | "
-            f"{_agreement(res, ref)} |"
-        )
+        rows.append(_row(f"fit_many, B = {args.batch}, N = {args.n:,}", lm, cold, warm, rate, base, res, ref))
         print(rows[-1], flush=True)
     if not args.skip_replications:
         ref, base = None, None
@@ -84,11 +89,8 @@ def main(argv=None) -> str:
             rate = args.rep_batch / warm
             base = base or rate
             ref = ref or res
-            rows.append(
-                f"| replications (simulate + WV + fit), batch {args.rep_batch}, N = {args.rep_n:,} | {lm} | {cold:.2f} | "
-                f"{warm:.4f} | {rate:,.1f} | {rate / base:.2f} | {float(jnp.mean(res.converged)):.1%} | "
-                f"{int(jnp.max(res.num_steps))} | {_agreement(res, ref)} |"
-            )
+            case = f"replications (simulate + WV + fit), batch {args.rep_batch}, N = {args.rep_n:,}"
+            rows.append(_row(case, lm, cold, warm, rate, base, res, ref))
             print(rows[-1], flush=True)
     text = "\n".join(
         [
